@@ -19,6 +19,8 @@ of a servo driving Δ past a limit by Δ/25.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
+
 from .dynamics import dof_motion, lu_solve
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve

@@ -20,6 +20,8 @@ as in MuJoCo (G is H~ plus a perturbation), on the tree sparsity that H and ∂C
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
+
 from .spatial import force_cross, hinge_motion, inertia_times, motion_cross
 
 

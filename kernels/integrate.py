@@ -4,6 +4,8 @@ joint) and is renormalised."""
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
+
 from .dynamics import dof_motion
 from .spatial import inertia_times, quat_from_wxyz
 

@@ -3,6 +3,8 @@ coordinates, Warp's (x, y, z, w) everywhere else."""
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
+
 
 @wp.func
 def quat_from_wxyz(w: float, x: float, y: float, z: float):
