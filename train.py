@@ -150,7 +150,12 @@ def command_stress(args) -> dict:
 
     if args.envs < 1 or args.steps < 1:
         raise _input_error(f"--envs and --steps must be positive, got {args.envs} and {args.steps}")
-    return stress(args.character, args.envs, args.steps, args.terrain, args.device)
+    solver = {}
+    if args.pgs_iterations is not None:
+        if args.pgs_iterations < 1:
+            raise _input_error(f"--pgs-iterations must be positive, got {args.pgs_iterations}")
+        solver["pgs_iterations"] = args.pgs_iterations
+    return stress(args.character, args.envs, args.steps, args.terrain, args.device, projectiles=args.projectiles, **solver)
 
 
 def command_validate(args) -> dict:
@@ -265,6 +270,8 @@ def build_parser() -> argparse.ArgumentParser:
     stress_test.add_argument("--envs", type=int, default=32)
     stress_test.add_argument("--steps", type=int, default=300, help="control steps (30 Hz)")
     stress_test.add_argument("--terrain", choices=["flat", "perlin"], default="flat")
+    stress_test.add_argument("--projectiles", action="store_true", help="throw a cube at a random link of every env each second")
+    stress_test.add_argument("--pgs-iterations", type=int, default=None, help="constraint solver sweeps per solve (default: the simulator's)")
     stress_test.add_argument("--device", default=None, help="cpu or cuda")
     stress_test.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     stress_test.set_defaults(run=command_stress)

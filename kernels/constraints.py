@@ -96,31 +96,47 @@ def clear_warm_start(
             limit_side[env, r] = 0
 
 
+@wp.func
+def projectile_inverse_inertia(mass: float, size: float, column: int):
+    """A cube's inverse mass (columns 0-2) or inverse moment of inertia m s²/6 (3-5, the same about every axis)."""
+    if column < 3:
+        return 1.0 / mass
+    return 6.0 / (mass * size * size)
+
+
 @wp.kernel
 def constraint_response(
     dof_parent: wp.array(dtype=int),
     factor: wp.array3d(dtype=float),
     row_jacobian: wp.array3d(dtype=float),
     row_active: wp.array2d(dtype=int),
+    projectile_mass: wp.array2d(dtype=float),
+    projectile_size: wp.array2d(dtype=float),
     # outputs (columns and entries of active rows only)
     response: wp.array3d(dtype=float),
     delassus: wp.array3d(dtype=float),
 ):
-    """W_r = G⁻¹ J_rᵀ from the LU of the step matrix, and the Delassus matrix A = J W."""
+    """W_r = G⁻¹ J_rᵀ from the LU of the step matrix and the cubes' inverse masses (their columns follow
+    the character's nv), and the Delassus matrix A = J W."""
     env = wp.tid()
-    nv = row_jacobian.shape[2]
+    nv = factor.shape[1]
+    columns = row_jacobian.shape[2]
     rows = row_jacobian.shape[1]
     for r in range(rows):
         if row_active[env, r] != 0:
-            for i in range(nv):
+            for i in range(columns):
                 response[env, i, r] = row_jacobian[env, r, i]
             lu_solve(factor[env], dof_parent, response[env], r)
+            for i in range(nv, columns):
+                cube = (i - nv) // 6
+                response[env, i, r] = response[env, i, r] * projectile_inverse_inertia(
+                    projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
     for r in range(rows):
         if row_active[env, r] != 0:
             for s in range(rows):
                 if row_active[env, s] != 0:
                     value = float(0.0)
-                    for i in range(nv):
+                    for i in range(columns):
                         value += row_jacobian[env, s, i] * response[env, i, r]
                     delassus[env, s, r] = value
 
@@ -230,6 +246,46 @@ def add_point_jacobian(
 
 
 @wp.func
+def add_body_jacobian(
+    env: int,
+    row: int,
+    body: int,
+    point: wp.vec3,
+    direction: wp.vec3,
+    sign: float,
+    link_parent: wp.array(dtype=int),
+    link_dof_start: wp.array(dtype=int),
+    link_dof_count: wp.array(dtype=int),
+    link_transform: wp.array2d(dtype=wp.transform),
+    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_axis_world: wp.array2d(dtype=wp.vec3),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    row_jacobian: wp.array3d(dtype=float),
+):
+    """As add_point_jacobian for a link or a cube; a cube's columns are (linear, angular) world velocity."""
+    num_links = link_parent.shape[0]
+    if body < num_links:
+        add_point_jacobian(env, row, body, point, direction, sign, link_parent, link_dof_start, link_dof_count, link_transform,
+                           joint_anchor_world, dof_axis_world, row_jacobian)
+    else:
+        cube = body - num_links
+        column = row_jacobian.shape[2] - 6 * (projectile_transform.shape[1] - cube)
+        arm = wp.cross(point - wp.transform_get_translation(projectile_transform[env, cube]), direction)
+        for k in range(3):
+            row_jacobian[env, row, column + k] += sign * direction[k]
+            row_jacobian[env, row, column + 3 + k] += sign * arm[k]
+
+
+@wp.func
+def row_dot(jacobian: wp.array2d(dtype=float), row: int, velocity: wp.array(dtype=float), first_column: int):
+    """J_row · velocity over the columns first_column .. first_column + len(velocity)."""
+    value = float(0.0)
+    for j in range(velocity.shape[0]):
+        value += jacobian[row, first_column + j] * velocity[j]
+    return value
+
+
+@wp.func
 def tangent_basis(normal: wp.vec3):
     other = wp.vec3(1.0, 0.0, 0.0)
     if wp.abs(normal[0]) > 0.8:
@@ -238,26 +294,55 @@ def tangent_basis(normal: wp.vec3):
     return first, wp.cross(normal, first)
 
 
-@wp.kernel
-def contact_rows(
-    qd: wp.array2d(dtype=float),
-    ground_link: wp.array(dtype=int),
-    ground_point: wp.array2d(dtype=wp.vec3),
-    ground_normal: wp.array2d(dtype=wp.vec3),
-    ground_distance: wp.array2d(dtype=float),
-    pair_link_a: wp.array(dtype=int),
-    pair_link_b: wp.array(dtype=int),
-    pair_point_a: wp.array2d(dtype=wp.vec3),
-    pair_point_b: wp.array2d(dtype=wp.vec3),
-    pair_normal: wp.array2d(dtype=wp.vec3),
-    pair_distance: wp.array2d(dtype=float),
+@wp.func
+def contact_jacobian(
+    env: int,
+    row: int,
+    slot: int,
+    direction: wp.vec3,
+    body_a: wp.array(dtype=int),
+    body_b: wp.array(dtype=int),
+    slot_point_a: wp.array2d(dtype=wp.vec3),
+    slot_point_b: wp.array2d(dtype=wp.vec3),
     link_parent: wp.array(dtype=int),
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
     joint_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    row_jacobian: wp.array3d(dtype=float),
+):
+    """The row of a slot along `direction`: the velocity of its point on a minus that of its point on b."""
+    for j in range(row_jacobian.shape[2]):
+        row_jacobian[env, row, j] = 0.0
+    add_body_jacobian(env, row, body_a[slot], slot_point_a[env, slot], direction, 1.0, link_parent, link_dof_start, link_dof_count,
+                      link_transform, joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
+    if body_b[slot] >= 0:
+        add_body_jacobian(env, row, body_b[slot], slot_point_b[env, slot], direction, -1.0, link_parent, link_dof_start,
+                          link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
+
+
+@wp.kernel
+def contact_rows(
+    qd: wp.array2d(dtype=float),
+    projectile_velocity: wp.array2d(dtype=float),
+    free_velocity: wp.array2d(dtype=float),
+    body_a: wp.array(dtype=int),
+    body_b: wp.array(dtype=int),
+    slot_point_a: wp.array2d(dtype=wp.vec3),
+    slot_point_b: wp.array2d(dtype=wp.vec3),
+    slot_normal: wp.array2d(dtype=wp.vec3),
+    slot_distance: wp.array2d(dtype=float),
+    link_parent: wp.array(dtype=int),
+    link_dof_start: wp.array(dtype=int),
+    link_dof_count: wp.array(dtype=int),
+    link_transform: wp.array2d(dtype=wp.transform),
+    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_axis_world: wp.array2d(dtype=wp.vec3),
+    projectile_transform: wp.array2d(dtype=wp.transform),
     margin: float,
+    reach: float,
     h: float,
     time_constant: float,
     damping_ratio: float,
@@ -273,73 +358,50 @@ def contact_rows(
     row_impedance: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
 ):
-    """Compact the slots closer than `margin` into rows, up to the row capacity; a slot that stays in
-    contact keeps its last impulses as the warm start."""
+    """Compact into rows, up to the row capacity, the slots that penetrate, are within `margin`, or would
+    come within it during this step at their free velocity (a fast hand or cube crosses the margin in one
+    step; candidates are the slots within `reach`). A slot that stays in contact keeps its last impulses
+    as the warm start."""
     env = wp.tid()
     capacity = contact_slot.shape[1]
-    num_ground = ground_link.shape[0]
+    nv = qd.shape[1]
     b = 2.0 / (impedance * time_constant)
     k = 1.0 / (impedance * impedance * time_constant * time_constant * damping_ratio * damping_ratio)
     count = int(0)
     # Penetrating slots first, then the speculative ones, so that a full row budget drops the latter.
     for phase in range(2):
-        for slot in range(num_ground + pair_link_a.shape[0]):
-            distance = float(0.0)
-            if slot < num_ground:
-                distance = ground_distance[env, slot]
-            else:
-                distance = pair_distance[env, slot - num_ground]
-            wanted = (phase == 0 and distance < 0.0) or (phase == 1 and distance >= 0.0 and distance < margin)
+        for slot in range(body_a.shape[0]):
+            distance = slot_distance[env, slot]
+            wanted = (phase == 0 and distance < 0.0) or (phase == 1 and distance >= 0.0 and distance < reach)
             if wanted and count < capacity:
                 first = num_limit_rows + 3 * count
-                for r in range(3):
-                    for j in range(row_jacobian.shape[2]):
-                        row_jacobian[env, first + r, j] = 0.0
-                link_a = int(0)
-                link_b = int(-1)  # a ground slot has no second body
-                point_a = wp.vec3(0.0)
-                point_b = wp.vec3(0.0)
-                normal = wp.vec3(0.0)
-                if slot < num_ground:
-                    link_a = int(ground_link[slot])
-                    point_a = ground_point[env, slot]
-                    normal = ground_normal[env, slot]
-                else:
-                    pair = slot - num_ground
-                    link_a = int(pair_link_a[pair])
-                    link_b = int(pair_link_b[pair])
-                    point_a = pair_point_a[env, pair]
-                    point_b = pair_point_b[env, pair]
-                    normal = pair_normal[env, pair]
-                t1, t2 = tangent_basis(normal)
-                for r in range(3):
-                    direction = normal
-                    if r == 1:
-                        direction = t1
-                    elif r == 2:
-                        direction = t2
-                    add_point_jacobian(env, first + r, link_a, point_a, direction, 1.0, link_parent, link_dof_start,
-                                       link_dof_count, link_transform, joint_anchor_world, dof_axis_world, row_jacobian)
-                    if link_b >= 0:
-                        add_point_jacobian(env, first + r, link_b, point_b, direction, -1.0, link_parent, link_dof_start,
-                                           link_dof_count, link_transform, joint_anchor_world, dof_axis_world, row_jacobian)
-                normal_velocity = float(0.0)
-                for j in range(row_jacobian.shape[2]):
-                    normal_velocity += row_jacobian[env, first, j] * qd[env, j]
-                # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.
-                reference = -distance / h
-                if distance < 0.0:
-                    reference = (1.0 - h * b) * normal_velocity - h * k * impedance * distance
-                row_reference_velocity[env, first] = reference
-                row_reference_velocity[env, first + 1] = 0.0
-                row_reference_velocity[env, first + 2] = 0.0
-                warm = slot_impulse[env, slot]
-                for r in range(3):
-                    row_active[env, first + r] = 1
-                    row_impedance[env, first + r] = impedance
-                    row_impulse[env, first + r] = warm[r]
-                contact_slot[env, count] = slot
-                count += 1
+                normal = slot_normal[env, slot]
+                contact_jacobian(env, first, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
+                                 link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform,
+                                 row_jacobian)
+                predicted = distance + h * row_dot(row_jacobian[env], first, free_velocity[env], 0)
+                if distance < margin or predicted < margin:
+                    t1, t2 = tangent_basis(normal)
+                    for r in range(1, 3):
+                        contact_jacobian(env, first + r, slot, wp.where(r == 1, t1, t2), body_a, body_b, slot_point_a,
+                                         slot_point_b, link_parent, link_dof_start, link_dof_count, link_transform,
+                                         joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
+                    normal_velocity = row_dot(row_jacobian[env], first, qd[env], 0) + row_dot(
+                        row_jacobian[env], first, projectile_velocity[env], nv)
+                    # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.
+                    reference = -distance / h
+                    if distance < 0.0:
+                        reference = (1.0 - h * b) * normal_velocity - h * k * impedance * distance
+                    row_reference_velocity[env, first] = reference
+                    row_reference_velocity[env, first + 1] = 0.0
+                    row_reference_velocity[env, first + 2] = 0.0
+                    warm = slot_impulse[env, slot]
+                    for r in range(3):
+                        row_active[env, first + r] = 1
+                        row_impedance[env, first + r] = impedance
+                        row_impulse[env, first + r] = warm[r]
+                    contact_slot[env, count] = slot
+                    count += 1
     for c in range(count, capacity):
         for r in range(3):
             row_active[env, num_limit_rows + 3 * c + r] = 0
@@ -366,26 +428,29 @@ def store_contact_impulses(
 
 
 @wp.kernel
-def ground_contact_momentum(
+def external_contact_momentum(
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
     num_limit_rows: int,
-    ground_point: wp.array2d(dtype=wp.vec3),
-    ground_normal: wp.array2d(dtype=wp.vec3),
+    body_a: wp.array(dtype=int),
+    body_b: wp.array(dtype=int),
+    slot_point_a: wp.array2d(dtype=wp.vec3),
+    slot_point_b: wp.array2d(dtype=wp.vec3),
+    slot_normal: wp.array2d(dtype=wp.vec3),
     link_mass: wp.array(dtype=float),
     link_moment: wp.array2d(dtype=wp.vec3),
     link_transform: wp.array2d(dtype=wp.transform),
     # in/out: (angular momentum about the centre of mass, linear momentum) after this substep
     target_momentum: wp.array(dtype=wp.spatial_vector),
 ):
-    """Ground contact impulses are external: add them to the momentum the substep must end with.
-    (Self-contact impulses come in equal and opposite pairs and cancel.)"""
+    """Impulses from the terrain and the cubes are external to the character: add them to the momentum
+    its substep must end with. (Self-contact impulses come in equal and opposite pairs and cancel.)"""
     env = wp.tid()
-    num_ground = ground_point.shape[1]
+    num_links = link_mass.shape[0]
     mass = float(0.0)
     moment = wp.vec3(0.0)
-    for link in range(link_mass.shape[0]):
+    for link in range(num_links):
         mass += link_mass[link]
         moment += link_moment[env, link]
     com = moment / mass + wp.transform_get_translation(link_transform[env, 0])  # link moments are about the root origin
@@ -393,11 +458,19 @@ def ground_contact_momentum(
     angular = wp.vec3(0.0)
     for c in range(contact_count[env]):
         slot = contact_slot[env, c]
-        if slot < num_ground:
+        a = body_a[slot]
+        b = body_b[slot]
+        on_character_a = a < num_links
+        on_character_b = b >= 0 and b < num_links
+        if on_character_a != on_character_b:
             first = num_limit_rows + 3 * c
-            normal = ground_normal[env, slot]
+            normal = slot_normal[env, slot]
             t1, t2 = tangent_basis(normal)
             impulse = normal * row_impulse[env, first] + t1 * row_impulse[env, first + 1] + t2 * row_impulse[env, first + 2]
+            point = slot_point_a[env, slot]
+            if on_character_b:  # the character is body b: it takes the opposite impulse
+                impulse = -impulse
+                point = slot_point_b[env, slot]
             linear += impulse
-            angular += wp.cross(ground_point[env, slot] - com, impulse)
+            angular += wp.cross(point - com, impulse)
     target_momentum[env] = target_momentum[env] + wp.spatial_vector(angular, linear)

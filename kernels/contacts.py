@@ -1,12 +1,15 @@
 """Collision detection with fixed contact slots, so every array keeps its size and the step stays
 graph-capturable.
 
-Ground slots are points with a radius on a link (sphere centre; capsule ends and middle; box
-corners) tested against the terrain (a heightfield, or a plane of any normal). Pair slots test a
-segment with a radius on link a (a capsule's axis, a sphere's centre, a box corner) against a
-shape on link b (sphere, capsule or box). Each slot writes a world point on a, a point on b, the
-normal from b to a and the signed distance (negative = penetration); the constraint stage turns
-slots closer than the margin into rows.
+Every slot joins a body a to a body b: a character link (index < num_links), a projectile cube
+(num_links + k) or, for b only, the terrain (-1). Ground slots are points with a radius on a link
+(sphere centre; capsule ends and middle; box corners) tested against the terrain (a heightfield, or a
+plane of any normal). Pair slots test a segment with a radius on link a (a capsule's axis, a sphere's
+centre, a box corner) against a shape on link b (sphere, capsule or box). Projectile slots test a cube's
+corners against the terrain and against the character's boxes, and every link segment against the cube.
+Each slot writes a world point on a, a point on b, the normal from b to a and the signed distance
+(negative = penetration) into one row of per-env slot arrays; the constraint stage turns slots closer
+than the margin into rows.
 """
 
 import warp as wp
@@ -18,6 +21,25 @@ from .terrain import terrain_height_normal
 SHAPE_SPHERE = 0
 SHAPE_CAPSULE = 1
 SHAPE_BOX = 2
+
+PROJECTILE_CORNER_GROUND = 0  # a cube corner against the terrain
+PROJECTILE_SEGMENT_CUBE = 1  # a link segment against the cube
+PROJECTILE_CORNER_SHAPE = 2  # a cube corner against a link shape
+
+FAR = 1.0e9  # distance of a slot that cannot touch (an inactive cube's)
+
+
+@wp.func
+def terrain_contact(centre: wp.vec3, radius: float, use_heightfield: int, plane_normal: wp.vec3, plane_offset: float,
+                    heights: wp.array2d(dtype=float), cell: float, terrain_offset: wp.vec2):
+    """Contact point on the sphere, terrain normal and signed distance of a sphere against the terrain."""
+    normal = plane_normal
+    gap = wp.dot(centre, normal) - plane_offset
+    if use_heightfield != 0:
+        height, field_normal = terrain_height_normal(heights, cell, terrain_offset, centre)
+        normal = field_normal
+        gap = (centre[2] - height) * normal[2]  # exact distance to the plane of the triangle below
+    return centre - normal * radius, normal, gap - radius
 
 
 @wp.kernel
@@ -32,23 +54,20 @@ def ground_contacts(
     heights: wp.array2d(dtype=float),
     cell: float,
     terrain_offset: wp.array(dtype=wp.vec2),
-    # outputs (num_envs, num_slots)
-    contact_point: wp.array2d(dtype=wp.vec3),
+    # outputs (num_envs, num_slots); ground slots come first
+    contact_point_a: wp.array2d(dtype=wp.vec3),
+    contact_point_b: wp.array2d(dtype=wp.vec3),
     contact_normal: wp.array2d(dtype=wp.vec3),
     contact_distance: wp.array2d(dtype=float),
 ):
     env, slot = wp.tid()
     centre = wp.transform_point(link_transform[env, slot_link[slot]], slot_point[slot])
-    radius = slot_radius[slot]
-    if use_heightfield != 0:
-        height, normal = terrain_height_normal(heights, cell, terrain_offset[env], centre)
-        gap = (centre[2] - height) * normal[2]  # exact distance to the plane of the triangle below
-    else:
-        normal = plane_normal
-        gap = wp.dot(centre, normal) - plane_offset
-    contact_point[env, slot] = centre - normal * radius
+    point, normal, distance = terrain_contact(centre, slot_radius[slot], use_heightfield, plane_normal, plane_offset, heights,
+                                              cell, terrain_offset[env])
+    contact_point_a[env, slot] = point
+    contact_point_b[env, slot] = point
     contact_normal[env, slot] = normal
-    contact_distance[env, slot] = gap - radius
+    contact_distance[env, slot] = distance
 
 
 @wp.func
@@ -137,32 +156,13 @@ def deepest_on_segment(half: wp.vec3, p0: wp.vec3, p1: wp.vec3):
     return p0 + (p1 - p0) * (0.5 * (low + high))
 
 
-@wp.kernel
-def pair_contacts(
-    link_transform: wp.array2d(dtype=wp.transform),
-    pair_link_a: wp.array(dtype=int),
-    pair_link_b: wp.array(dtype=int),
-    segment_start: wp.array(dtype=wp.vec3),
-    segment_end: wp.array(dtype=wp.vec3),
-    segment_radius: wp.array(dtype=float),
-    shape_kind: wp.array(dtype=int),
-    shape_transform: wp.array(dtype=wp.transform),
-    shape_size: wp.array(dtype=wp.vec3),
-    # outputs (num_envs, num_pairs): points on a and b, normal from b to a, signed distance
-    point_a: wp.array2d(dtype=wp.vec3),
-    point_b: wp.array2d(dtype=wp.vec3),
-    contact_normal: wp.array2d(dtype=wp.vec3),
-    contact_distance: wp.array2d(dtype=float),
-):
-    env, pair = wp.tid()
-    frame_a = link_transform[env, pair_link_a[pair]]
-    frame_b = wp.transform_multiply(link_transform[env, pair_link_b[pair]], shape_transform[pair])
-    p0 = wp.transform_point(frame_a, segment_start[pair])
-    p1 = wp.transform_point(frame_a, segment_end[pair])
-    size = shape_size[pair]
-    kind = shape_kind[pair]
+@wp.func
+def segment_shape_contact(p0: wp.vec3, p1: wp.vec3, radius_a: float, frame_b: wp.transform, kind: int, size: wp.vec3):
+    """Points on a (segment p0-p1 with a radius) and on shape b, normal from b to a, signed distance."""
     radius_b = float(0.0)
     inside = bool(False)
+    a = wp.vec3(0.0)
+    b = wp.vec3(0.0)
     if kind == SHAPE_BOX:
         inverse = wp.transform_inverse(frame_b)
         on_segment = deepest_on_segment(size, wp.transform_point(inverse, p0), wp.transform_point(inverse, p1))
@@ -183,8 +183,94 @@ def pair_contacts(
     if inside:  # the segment point is inside the box: push it out through the nearest face
         normal = -normal
         gap = -gap
-    radius_a = segment_radius[pair]
-    point_a[env, pair] = a - normal * radius_a
-    point_b[env, pair] = b + normal * radius_b
-    contact_normal[env, pair] = normal
-    contact_distance[env, pair] = gap - radius_a - radius_b
+    return a - normal * radius_a, b + normal * radius_b, normal, gap - radius_a - radius_b
+
+
+@wp.kernel
+def pair_contacts(
+    link_transform: wp.array2d(dtype=wp.transform),
+    pair_link_a: wp.array(dtype=int),
+    pair_link_b: wp.array(dtype=int),
+    segment_start: wp.array(dtype=wp.vec3),
+    segment_end: wp.array(dtype=wp.vec3),
+    segment_radius: wp.array(dtype=float),
+    shape_kind: wp.array(dtype=int),
+    shape_transform: wp.array(dtype=wp.transform),
+    shape_size: wp.array(dtype=wp.vec3),
+    first_slot: int,
+    # outputs (num_envs, num_slots), pair p in slot first_slot + p
+    contact_point_a: wp.array2d(dtype=wp.vec3),
+    contact_point_b: wp.array2d(dtype=wp.vec3),
+    contact_normal: wp.array2d(dtype=wp.vec3),
+    contact_distance: wp.array2d(dtype=float),
+):
+    env, pair = wp.tid()
+    frame_a = link_transform[env, pair_link_a[pair]]
+    frame_b = wp.transform_multiply(link_transform[env, pair_link_b[pair]], shape_transform[pair])
+    point_a, point_b, normal, distance = segment_shape_contact(
+        wp.transform_point(frame_a, segment_start[pair]), wp.transform_point(frame_a, segment_end[pair]), segment_radius[pair],
+        frame_b, shape_kind[pair], shape_size[pair])
+    slot = first_slot + pair
+    contact_point_a[env, slot] = point_a
+    contact_point_b[env, slot] = point_b
+    contact_normal[env, slot] = normal
+    contact_distance[env, slot] = distance
+
+
+@wp.kernel
+def projectile_contacts(
+    link_transform: wp.array2d(dtype=wp.transform),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    projectile_size: wp.array2d(dtype=float),
+    projectile_active: wp.array2d(dtype=int),
+    slot_kind: wp.array(dtype=int),
+    slot_link: wp.array(dtype=int),
+    corner: wp.array(dtype=wp.vec3),
+    segment_start: wp.array(dtype=wp.vec3),
+    segment_end: wp.array(dtype=wp.vec3),
+    segment_radius: wp.array(dtype=float),
+    shape_kind: wp.array(dtype=int),
+    shape_transform: wp.array(dtype=wp.transform),
+    shape_size: wp.array(dtype=wp.vec3),
+    use_heightfield: int,
+    plane_normal: wp.vec3,
+    plane_offset: float,
+    heights: wp.array2d(dtype=float),
+    cell: float,
+    terrain_offset: wp.array(dtype=wp.vec2),
+    first_slot: int,
+    # outputs (num_envs, num_slots), entry e of cube k in slot first_slot + k * entries + e
+    contact_point_a: wp.array2d(dtype=wp.vec3),
+    contact_point_b: wp.array2d(dtype=wp.vec3),
+    contact_normal: wp.array2d(dtype=wp.vec3),
+    contact_distance: wp.array2d(dtype=float),
+):
+    """The slot table's entry e for cube k; `corner` holds ±1 per axis, scaled by the cube's half size."""
+    env, cube, entry = wp.tid()
+    slot = first_slot + cube * slot_kind.shape[0] + entry
+    frame = projectile_transform[env, cube]
+    half = 0.5 * projectile_size[env, cube]
+    kind = slot_kind[entry]
+    point_a = wp.vec3(0.0)
+    point_b = wp.vec3(0.0)
+    normal = wp.vec3(0.0, 0.0, 1.0)
+    distance = float(FAR)
+    if projectile_active[env, cube] != 0:
+        corner_point = wp.transform_point(frame, corner[entry] * half)
+        if kind == PROJECTILE_CORNER_GROUND:
+            point_a, normal, distance = terrain_contact(corner_point, 0.0, use_heightfield, plane_normal, plane_offset, heights,
+                                                        cell, terrain_offset[env])
+            point_b = point_a
+        elif kind == PROJECTILE_SEGMENT_CUBE:
+            link_frame = link_transform[env, slot_link[entry]]
+            point_a, point_b, normal, distance = segment_shape_contact(
+                wp.transform_point(link_frame, segment_start[entry]), wp.transform_point(link_frame, segment_end[entry]),
+                segment_radius[entry], frame, SHAPE_BOX, wp.vec3(half, half, half))
+        else:
+            shape_frame = wp.transform_multiply(link_transform[env, slot_link[entry]], shape_transform[entry])
+            point_a, point_b, normal, distance = segment_shape_contact(corner_point, corner_point, 0.0, shape_frame,
+                                                                       shape_kind[entry], shape_size[entry])
+    contact_point_a[env, slot] = point_a
+    contact_point_b[env, slot] = point_b
+    contact_normal[env, slot] = normal
+    contact_distance[env, slot] = distance

@@ -37,6 +37,53 @@ def integrate(
 
 
 @wp.kernel
+def projectile_free_velocity(
+    gravity: wp.vec3,
+    h: float,
+    projectile_velocity: wp.array2d(dtype=float),
+    projectile_active: wp.array2d(dtype=int),
+    # output: the cubes' columns (after the character's nv) of the free velocity
+    free_velocity: wp.array2d(dtype=float),
+):
+    """A cube falls freely; its inertia is the same about every axis, so its spin has no gyroscopic term.
+    A parked (inactive) cube stays still."""
+    env, cube = wp.tid()
+    column = free_velocity.shape[1] - projectile_velocity.shape[1] + 6 * cube
+    active = projectile_active[env, cube] != 0
+    for j in range(6):
+        value = projectile_velocity[env, 6 * cube + j]
+        if j < 3:
+            value += h * gravity[j]
+        free_velocity[env, column + j] = wp.where(active, value, 0.0)
+
+
+@wp.kernel
+def integrate_projectiles(
+    h: float,
+    velocity: wp.array2d(dtype=float),
+    projectile_active: wp.array2d(dtype=int),
+    # in/out
+    projectile_velocity: wp.array2d(dtype=float),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+):
+    """Semi-implicit Euler of a cube from its constrained velocity (world linear, world angular)."""
+    env, cube = wp.tid()
+    if projectile_active[env, cube] == 0:
+        return
+    column = velocity.shape[1] - projectile_velocity.shape[1] + 6 * cube
+    for j in range(6):
+        projectile_velocity[env, 6 * cube + j] = velocity[env, column + j]
+    linear = wp.vec3(velocity[env, column], velocity[env, column + 1], velocity[env, column + 2])
+    omega = wp.vec3(velocity[env, column + 3], velocity[env, column + 4], velocity[env, column + 5])
+    frame = projectile_transform[env, cube]
+    rot = wp.transform_get_rotation(frame)
+    speed = wp.length(omega)
+    if speed > 0.0:
+        rot = wp.normalize(wp.quat_from_axis_angle(omega / speed, speed * h) * rot)  # world-frame spin turns from the left
+    projectile_transform[env, cube] = wp.transform(wp.transform_get_translation(frame) + h * linear, rot)
+
+
+@wp.kernel
 def momentum_target(
     gravity: wp.vec3,
     h: float,

@@ -74,11 +74,13 @@ def test_validate_agrees_with_mujoco_on_a_third_party_file():
 
 
 def test_stress_reports_finite_envs_within_joint_limits():
-    result = train("stress", "--character", "quadruped", "--envs", "4", "--steps", "20", "--json")
+    result = train("stress", "--character", "quadruped", "--envs", "4", "--steps", "40", "--terrain", "perlin", "--projectiles",
+                   "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["env_steps"] == 80 and report["nonfinite_envs"] == 0
+    assert report["env_steps"] == 160 and report["nonfinite_envs"] == 0 and report["cubes_thrown"] == 8
     assert report["worst_limit_violation_rad"] <= 0.05  # the simulator's documented limit tolerance
-    assert 0.0 <= report["worst_ground_penetration_m"] <= 0.05
+    assert 0.0 <= report["worst_penetration_m"] <= 0.02  # the stress bar
+    assert report["worst_projectile_penetration_m"] > 0.0  # the cubes reached the character or the ground
     result = train("stress", "--character", "quadruped", "--steps", "0")
     assert result.returncode == 1 and "--steps" in result.stderr

@@ -32,7 +32,7 @@ def run_pair(device, start, end, radius, kind, position, rotation_xyzw, size):
     wp.launch(kernels.pair_contacts, dim=(n, n),
               inputs=[identity, ints(np.zeros(n)), ints(np.ones(n)), vec(start), vec(end),
                       wp.array(np.asarray(radius, dtype=np.float32), dtype=float, device=device), ints(kind),
-                      transform, vec(size)], outputs=outputs, device=device)
+                      transform, vec(size), 0], outputs=outputs, device=device)
     # Env e, pair p: every env holds the same link frames; read the diagonal env == pair.
     return [o.numpy()[np.arange(n), np.arange(n)].astype(np.float64) for o in outputs]
 
@@ -87,7 +87,7 @@ def test_ground_slots_on_flat_heightfield_equal_the_plane(name, device):
     terrain = Terrain(TerrainConfig(kind="flat"), 8, device)
     results = []
     for use_heightfield in (0, 1):
-        outputs = [wp.zeros((8, slots.num_ground), dtype=wp.vec3, device=device) for _ in range(2)]
+        outputs = [wp.zeros((8, slots.num_ground), dtype=wp.vec3, device=device) for _ in range(3)]
         outputs.append(wp.zeros((8, slots.num_ground), dtype=float, device=device))
         wp.launch(kernels.ground_contacts, dim=(8, slots.num_ground),
                   inputs=[state.link_transform, slots.ground_link, slots.ground_point, slots.ground_radius, use_heightfield,
@@ -112,4 +112,4 @@ def test_ground_slots_on_flat_heightfield_equal_the_plane(name, device):
                 lowest = min(lowest, centre[2] - abs(frame[2, 2]) * size[1] - size[0])
             elif kind == 6:  # box
                 lowest = min(lowest, centre[2] - np.abs(frame[2]) @ size)
-        assert abs(results[0][2][env].min() - lowest) <= 1e-5
+        assert abs(results[0][3][env].min() - lowest) <= 1e-5

@@ -45,7 +45,7 @@ def test_box_rests_on_plane_and_flat_heightfield_alike(device):
     field_sim = box_on_plane(device, terrain=flat)
     field = run(field_sim, 300)
     assert np.abs(plane - field).max() <= 1e-5
-    assert -field_sim.ground_distance.numpy().min() <= RESTING_PENETRATION_M
+    assert -field_sim.contact_distance('ground').min() <= RESTING_PENETRATION_M
     assert np.abs(plane[-1, :3] - plane[30, :3]).max() <= 1e-3  # no drift after it settled
 
 
@@ -113,7 +113,7 @@ def test_humanoid_holds_rest_pose_under_max_gains_on_flat_and_sloped_ground(devi
     worst_penetration, speeds = 0.0, []
     for _ in range(270):  # 9 more seconds
         sim.step()
-        worst_penetration = max(worst_penetration, -float(sim.ground_distance.numpy().min()))
+        worst_penetration = max(worst_penetration, -float(sim.contact_distance('ground').min()))
         speeds.append(np.abs(sim.qd.cpu().numpy()[0, 6:]).max())
     height = sim.q.cpu().numpy()[0, 2]
     assert abs(height - settled) <= 0.05 * settled
@@ -137,7 +137,7 @@ def test_ragdolls_settle_on_perlin_terrain(name, device):
     worst, speed = 0.0, []
     for _ in range(150):
         sim.step()
-        worst = max(worst, -float(sim.ground_distance.numpy().min()))
+        worst = max(worst, -float(sim.contact_distance('ground').min()))
         speed.append(np.abs(sim.qd.cpu().numpy()).max(axis=1))
     speed = np.array(speed)
     print(f"{name} ragdoll: deepest {worst:.4f} m, fastest DOF after 1 s {speed[30]}, after 5 s {speed[-1]}")
@@ -158,7 +158,7 @@ def leg_overlap(character, sim):
     outputs.append(wp.zeros((1, slots.num_pairs), dtype=float, device=sim.device))
     wp.launch(kernels.pair_contacts, dim=(1, slots.num_pairs),
               inputs=[sim.state.link_transform, slots.pair_link_a, slots.pair_link_b, slots.segment_start, slots.segment_end,
-                      slots.segment_radius, slots.shape_kind, slots.shape_transform, slots.shape_size],
+                      slots.segment_radius, slots.shape_kind, slots.shape_transform, slots.shape_size, 0],
               outputs=outputs, device=sim.device)
     legs = {character.link_index(n) for n in ("right_thigh", "right_shin", "right_foot", "left_thigh", "left_shin", "left_foot")}
     a, b = slots.pair_link_a.numpy(), slots.pair_link_b.numpy()

@@ -160,3 +160,28 @@ def test_every_preset_loads_and_names_its_task():
         config = load_config(config_path("humanoid", name, "cuda"))
         assert config.task.name == name and config.character == "humanoid"
     assert load_config(config_path("humanoid", "walk", "cpu")).env.num_envs < load_config(config_path("humanoid", "walk", "cuda")).env.num_envs
+
+
+def test_play_throws_scripted_cubes_into_the_usd(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    run_dir = tmp_path / "run"
+    result = train("train", "--run-dir", str(run_dir), "--max-samples", "32", "--no-usd", "--json", *SMALL)
+    assert result.returncode == 0, result.stderr
+    script = tmp_path / "throw.json"
+    script.write_text(json.dumps([{"t": 0, "speed": 0.0}, {"t": 0.5, "throw": {"link": "torso", "mass": 5, "speed": 5, "size": 0.25}}]))
+    out = tmp_path / "throw.usda"
+    result = train("play", "--run-dir", str(run_dir), "--goals", str(script), "--seconds", "1.0", "--out", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    stage = Usd.Stage.Open(str(out))
+    cube = next(p for p in stage.Traverse() if p.GetName().endswith("_projectile0"))
+    geom = next(p for p in Usd.PrimRange(cube) if p.IsA(UsdGeom.Cube))
+    assert abs(UsdGeom.Cube(geom).GetSizeAttr().Get() - 0.25) <= 1e-6
+    imageable, xform = UsdGeom.Imageable(cube), UsdGeom.Xformable(cube)
+    assert imageable.ComputeVisibility(5) == UsdGeom.Tokens.invisible  # parked before its throw at 0.5 s (frame 15)
+    assert imageable.ComputeVisibility(20) == UsdGeom.Tokens.inherited
+    positions = [np.array(xform.ComputeLocalToWorldTransform(frame).ExtractTranslation()) for frame in (16, 20)]
+    assert 4 * 5.0 / 30 * 0.7 <= np.linalg.norm(positions[1] - positions[0]) <= 4 * 5.0 / 30 * 1.5  # in flight at ~5 m/s
+    script.write_text(json.dumps([{"t": 0, "throw": {"mass": -1}}]))
+    result = train("play", "--run-dir", str(run_dir), "--goals", str(script), "--out", str(tmp_path / "bad.usda"))
+    assert result.returncode == 1 and "mass must be a positive number" in result.stderr and not (tmp_path / "bad.usda").exists()

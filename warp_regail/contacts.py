@@ -1,4 +1,6 @@
-"""Contact slot tables of a character: built once from its shapes, static on the device."""
+"""Contact slot tables of a character and its projectile cubes: built once from the shapes, static on
+the device. Slots are numbered ground, then pairs, then each cube's entries; `body_a` / `body_b` name
+the bodies a slot joins (link index, num_links + cube, or -1 for the terrain)."""
 
 from __future__ import annotations
 
@@ -48,6 +50,9 @@ def adjacent(character: Character, a: int, b: int) -> bool:
 
 @dataclass
 class ContactSlots:
+    num_projectiles: int
+    body_a: wp.array
+    body_b: wp.array
     ground_link: wp.array
     ground_point: wp.array
     ground_radius: wp.array
@@ -59,6 +64,15 @@ class ContactSlots:
     shape_kind: wp.array
     shape_transform: wp.array
     shape_size: wp.array
+    projectile_kind: wp.array
+    projectile_link: wp.array
+    projectile_corner: wp.array
+    projectile_segment_start: wp.array
+    projectile_segment_end: wp.array
+    projectile_segment_radius: wp.array
+    projectile_shape_kind: wp.array
+    projectile_shape_transform: wp.array
+    projectile_shape_size: wp.array
 
     @property
     def num_ground(self) -> int:
@@ -68,8 +82,25 @@ class ContactSlots:
     def num_pairs(self) -> int:
         return self.pair_link_a.shape[0]
 
+    @property
+    def projectile_entries(self) -> int:
+        """Slots per cube."""
+        return self.projectile_kind.shape[0]
+
+    @property
+    def num_slots(self) -> int:
+        return self.num_ground + self.num_pairs + self.num_projectiles * self.projectile_entries
+
+    @property
+    def ranges(self) -> dict:
+        """Slot index ranges by kind."""
+        pairs_end = self.num_ground + self.num_pairs
+        return {"ground": slice(0, self.num_ground), "self": slice(self.num_ground, pairs_end),
+                "projectile": slice(pairs_end, self.num_slots)}
+
     @classmethod
-    def from_character(cls, character: Character, device: str, self_collision: bool = True) -> "ContactSlots":
+    def from_character(cls, character: Character, device: str, self_collision: bool = True,
+                       num_projectiles: int = 0) -> "ContactSlots":
         ground = [(s.link, p, r) for s in character.shapes for p, r in ground_points(s)]
         pairs = []
         if self_collision:
@@ -84,6 +115,25 @@ class ContactSlots:
                         pairs += _pairs(second, first)
                     else:
                         pairs += _pairs(first, second)
+        # Per cube: its corners on the terrain, every link segment against it, its corners against the boxes.
+        entries = [(kernels.PROJECTILE_CORNER_GROUND, 0, corner, *_NO_SEGMENT, *_NO_SHAPE) for corner in BOX_CORNERS]
+        entries += [(kernels.PROJECTILE_SEGMENT_CUBE, shape.link, np.zeros(3), start, end, radius, *_NO_SHAPE)
+                    for shape in character.shapes for start, end, radius in shape_segments(shape)]
+        entries += [(kernels.PROJECTILE_CORNER_SHAPE, shape.link, corner, *_NO_SEGMENT, *_shape_entry(shape))
+                    for shape in character.shapes if shape.kind == "box" for corner in BOX_CORNERS]
+        cube = lambda k: character.num_links + k
+        body_a = [link for link, _, _ in ground] + [pair[0] for pair in pairs]
+        body_b = [-1] * len(ground) + [pair[1] for pair in pairs]
+        for k in range(num_projectiles):
+            for kind, link, *_ in entries:
+                if kind == kernels.PROJECTILE_SEGMENT_CUBE:
+                    a, b = link, cube(k)
+                elif kind == kernels.PROJECTILE_CORNER_GROUND:
+                    a, b = cube(k), -1
+                else:
+                    a, b = cube(k), link
+                body_a.append(a)
+                body_b.append(b)
 
         def array(values, dtype, shape_of_empty):
             values = np.asarray(values, dtype=np.float32 if dtype is not int else np.int32)
@@ -91,6 +141,9 @@ class ContactSlots:
 
         column = lambda rows, k: [row[k] for row in rows]
         return cls(
+            num_projectiles=num_projectiles,
+            body_a=array(body_a, int, (0,)),
+            body_b=array(body_b, int, (0,)),
             ground_link=array(column(ground, 0), int, (0,)),
             ground_point=array(column(ground, 1), wp.vec3, (0, 3)),
             ground_radius=array(column(ground, 2), float, (0,)),
@@ -102,11 +155,28 @@ class ContactSlots:
             shape_kind=array(column(pairs, 5), int, (0,)),
             shape_transform=array(column(pairs, 6), wp.transform, (0, 7)),
             shape_size=array(column(pairs, 7), wp.vec3, (0, 3)),
+            projectile_kind=array(column(entries, 0), int, (0,)),
+            projectile_link=array(column(entries, 1), int, (0,)),
+            projectile_corner=array(column(entries, 2), wp.vec3, (0, 3)),
+            projectile_segment_start=array(column(entries, 3), wp.vec3, (0, 3)),
+            projectile_segment_end=array(column(entries, 4), wp.vec3, (0, 3)),
+            projectile_segment_radius=array(column(entries, 5), float, (0,)),
+            projectile_shape_kind=array(column(entries, 6), int, (0,)),
+            projectile_shape_transform=array(column(entries, 7), wp.transform, (0, 7)),
+            projectile_shape_size=array(column(entries, 8), wp.vec3, (0, 3)),
         )
 
 
+def _shape_entry(shape: Shape) -> tuple:
+    """(kind, transform in the link frame with Warp's x, y, z, w quaternion, size) of a shape."""
+    quat = shape.quat
+    return KIND[shape.kind], np.concatenate([shape.pos, [quat[1], quat[2], quat[3], quat[0]]]), _shape_size(shape)
+
+
+_NO_SEGMENT = (np.zeros(3), np.zeros(3), 0.0)
+_NO_SHAPE = (0, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), np.zeros(3))
+
+
 def _pairs(segments_of: Shape, against: Shape) -> list:
-    quat = against.quat
-    transform = np.concatenate([against.pos, [quat[1], quat[2], quat[3], quat[0]]])
-    return [(segments_of.link, against.link, start, end, radius, KIND[against.kind], transform, _shape_size(against))
+    return [(segments_of.link, against.link, start, end, radius, *_shape_entry(against))
             for start, end, radius in shape_segments(segments_of)]

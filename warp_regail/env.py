@@ -40,6 +40,7 @@ class EnvSettings:
     fall_fraction: float = 0.7
     fall_penalty: float = 1.0
     timestep: float = 1.0 / 240.0
+    projectiles: int = 0  # cubes per env for play's throws (Simulator.set_projectiles)
 
 
 def action_layout(character: Character, fixed_gains: bool) -> tuple:
@@ -65,7 +66,8 @@ class Env:
         self.terrain = Terrain(terrain_config, n, device)
         # Flat ground is the plane z = 0; rough ground the heightfield (the two agree exactly when flat).
         self.sim = Simulator(character, n, device, timestep=settings.timestep, substeps=substeps, fixed_gains=settings.fixed_gains,
-                             contacts=True, terrain=self.terrain if terrain_config.kind != "flat" else None)
+                             contacts=True, terrain=self.terrain if terrain_config.kind != "flat" else None,
+                             projectiles=settings.projectiles)
         self.device = self.sim.device
         self.torch_device = wp.device_to_torch(self.device)
         if wp.get_device(self.device).is_cuda:  # torch works on Warp's stream: no races with the kernels, and graphs capture

@@ -7,6 +7,7 @@ import json
 import math
 import os
 
+import numpy as np
 import torch
 import warp as wp
 import yaml
@@ -16,22 +17,25 @@ from .errors import InputError
 from .learn.checkpoint import load_checkpoint
 from .learn.networks import ActorCritic
 from .learn.runner import CHECKPOINT, make_env
+from .projectiles import throw_at
 from .usd import Recorder
 
-GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand"}
+GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand", "throw"}
+# A scripted throw: a cube at a link, from a side relative to the character's facing (0 = from the front).
+THROW_DEFAULTS = {"link": None, "size": 0.2, "mass": 5.0, "speed": 5.0, "from_deg": 0.0, "elevation_deg": 10.0, "distance": 1.5}
 # Fixed evaluation scenarios: target speed (m/s), direction of motion, facing relative to it (deg).
 SCENARIOS = {"forward": (1.2, 0.0, 0.0), "turn_left": (1.0, 90.0, 0.0), "backward": (0.8, 180.0, 180.0),
              "sideways": (0.8, 90.0, -90.0), "slow": (0.5, -45.0, 0.0), "stand": (0.0, 0.0, 0.0)}
 
 
-def load_run(run_dir: str, num_envs: int) -> tuple:
+def load_run(run_dir: str, num_envs: int, projectiles: int = 0) -> tuple:
     """The run's config, an env of `num_envs` and its policy (with normalisers) from the checkpoint."""
     config_path, checkpoint = os.path.join(run_dir, "config.yaml"), os.path.join(run_dir, CHECKPOINT)
     for path in (config_path, checkpoint):
         if not os.path.exists(path):
             raise InputError(f"{run_dir}: not a training run directory ({os.path.basename(path)} is missing)")
     config = load_config(config_path)
-    env = make_env(config, num_envs=num_envs)
+    env = make_env(config, num_envs=num_envs, projectiles=projectiles)
     observations = env.reset()
     actor_critic = ActorCritic(observations["policy"].shape[1], observations["critic"].shape[1], env.num_actions,
                                config.networks, config.normalizer).to(env.torch_device)
@@ -55,7 +59,33 @@ def read_goal_script(path: str) -> list:
         unknown = set(goal) - GOAL_KEYS
         if unknown:
             raise InputError(f"{path}: goal {i} has unknown keys {sorted(unknown)} (known: {', '.join(sorted(GOAL_KEYS))})")
+        if "throw" in goal:
+            throw = goal["throw"]
+            if not isinstance(throw, dict) or set(throw) - set(THROW_DEFAULTS):
+                raise InputError(f"{path}: goal {i}: 'throw' is a mapping of {', '.join(THROW_DEFAULTS)}")
+            goal["throw"] = {**THROW_DEFAULTS, **throw}
+            for key in ("size", "mass", "speed", "distance"):
+                if not isinstance(goal["throw"][key], (int, float)) or goal["throw"][key] <= 0:
+                    raise InputError(f"{path}: goal {i}: throw {key} must be a positive number, got {goal['throw'][key]!r}")
+    sizes = {goal["throw"]["size"] for goal in goals if "throw" in goal}
+    if len(sizes) > 1:
+        raise InputError(f"{path}: the throws use sizes {sorted(sizes)}; one script throws one size of cube (the USD has one)")
     return sorted(goals, key=lambda goal: goal["t"])
+
+
+def scripted_throw(env, throw: dict):
+    """Throw the env's cube as a goal script says, aimed at the named link (default: the torso or root)."""
+    character = env.character
+    name = throw["link"] or next((link.name for link in character.links if link.name in ("torso", "chest")), character.links[0].name)
+    try:
+        link = character.link_index(name)
+    except (KeyError, ValueError):
+        raise InputError(f"throw link {name!r} is not a link of {character.name}") from None
+    root = env.sim.link_transform.cpu().numpy()[0, 0].astype(np.float64)
+    x, y, z, w = root[3:7]
+    facing = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    throw_at(env.sim, link, facing + math.radians(throw["from_deg"]), math.radians(throw["elevation_deg"]), throw["distance"],
+             throw["speed"], throw["size"], throw["mass"])
 
 
 def set_goals(env, speed: float, direction_deg: float, facing_deg: float | None = None, gaze_yaw_deg: float = 0.0,
@@ -76,7 +106,8 @@ def set_goals(env, speed: float, direction_deg: float, facing_deg: float | None 
 
 def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
     goals = read_goal_script(goal_script)
-    _, env, actor_critic = load_run(run_dir, 1)
+    throws = [goal for goal in goals if "throw" in goal]
+    _, env, actor_critic = load_run(run_dir, 1, projectiles=1 if throws else 0)
     frames = int(round(seconds / env.dt))
     if frames < 1:
         raise InputError(f"--seconds {seconds} is shorter than one control step ({env.dt:.4f} s)")
@@ -89,11 +120,17 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
                 current.update({k: v for k, v in goal.items() if k != "t"})
         set_goals(env, current.get("speed", 0.0), current.get("direction_deg", 0.0), current.get("facing_deg"),
                   current.get("gaze_yaw_deg", 0.0), current.get("gaze_pitch_deg", 0.0), current.get("hand"))
+        while throws and throws[0]["t"] <= t:
+            scripted_throw(env, throws.pop(0)["throw"])
         observations, _, terminated, _, _ = env.step(actor_critic.mean_action(observations).clamp(-1.0, 1.0))
         falls += int(terminated.sum().item())
+        cubes = {}
+        if env.sim.num_projectiles:
+            cubes = {"projectile_transform": env.sim.projectile_transform_array, "projectile_active": env.sim.projectile_active_array}
         recorder.record(env.sim.state.link_transform, stiffness=env.sim.control.stiffness, damping=env.sim.control.damping,
-                        target_velocity=env.features.goals.velocity.numpy(), facing=env.features.goals.facing.numpy())
-    recorder.save(out)
+                        target_velocity=env.features.goals.velocity.numpy(), facing=env.features.goals.facing.numpy(), **cubes)
+    size = next((goal["throw"]["size"] for goal in goals if "throw" in goal), 0.2)
+    recorder.save(out, projectile_half_extent=0.5 * size)
     return {"run_dir": run_dir, "out": out, "frames": frames, "seconds": frames * env.dt, "falls": falls}
 
 

@@ -1,14 +1,20 @@
 """One control step = `substeps` physics substeps of the kernel pipeline, on every env at once:
 
     RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and the free
-    velocity → 2 × (joint-limit rows → constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → PGS → constrained velocity)
-    → semi-implicit Euler → FK → spatial inertias → [momentum projection]
+    velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × (joint-limit rows →
+    constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → PGS → constrained velocity) → [contact impulses kept as warm
+    starts, external ones added to the momentum target] → semi-implicit Euler of the character [and
+    the cubes] → FK → spatial inertias → [momentum projection]
 
 then link velocities, so that poses and velocities describe the final state. All
 buffers are allocated here; a step allocates nothing. On CUDA the control step is captured once in a
 CUDA graph and replayed; on CPU the recorded launches are replayed directly. Everything runs on Warp's
 current stream: a torch loop on CUDA that reads the zero-copy views should run inside
 `wp.ScopedStream(wp.stream_from_torch(device))` (or synchronise) so that both are ordered.
+
+Projectile cubes are free rigid bodies whose velocities (world linear, world angular; 6 per cube) follow
+the character's nv in the velocity vectors of the constraint solve, so that one PGS handles their
+contacts with the terrain and with the links in the same metric.
 """
 
 from __future__ import annotations
@@ -30,11 +36,13 @@ from .terrain import Terrain, TerrainConfig
 # JOINT_LIMIT_TOLERANCE (constraints.py derives the static bound Δ/25; tests check it under dynamics).
 LIMIT_DAMPING_RATIO = 1.0
 LIMIT_IMPEDANCE = 0.99
-CONTACT_TIME_CONSTANT = 0.02  # s, MuJoCo's default solref (DESIGN §4)
+CONTACT_TIME_CONSTANT = 0.01  # s: half MuJoCo's default solref; with 0.02 s servos at kp_max pushed a hand 4 cm into the ground
 CONTACT_DAMPING_RATIO = 1.0
-CONTACT_IMPEDANCE = 0.95  # MuJoCo's solimp range is 0.9-0.95
+CONTACT_IMPEDANCE = 0.98  # above MuJoCo's default solimp (0.9-0.95): steady penetration scales with (1 - d) / d²
 CONTACT_MARGIN = 0.02  # m: slots this close to touching become (speculative) rows
 MAX_CONTACTS = 48  # per env: fixed rows keep the step graph-capturable (a ragdoll lying on rough ground uses ~35)
+PROJECTILE_CONTACTS = 16  # more rows per cube
+SPECULATIVE_SPEED = 25.0  # m/s: slots approaching faster than this may cross the margin within one step unseen
 JOINT_LIMIT_TOLERANCE = 0.05  # rad
 PGS_ITERATIONS = 20
 
@@ -67,6 +75,7 @@ class Simulator:
     energy-consistent choice and the one that stays stable with undamped servos at kp_max (measured).
     `conserve_momentum` restores Newton's total momentum after each substep (integrate.momentum_projection);
     without it, and with servos off, a substep is exactly MuJoCo's integrator of the same θ.
+    `projectiles` cubes per env (contacts only) are parked until set_projectiles throws them.
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -75,7 +84,7 @@ class Simulator:
                  pgs_iterations: int = PGS_ITERATIONS, contacts: bool = False, terrain: Terrain | None = None,
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float = CONTACT_TIME_CONSTANT, contact_margin: float = CONTACT_MARGIN,
-                 max_contacts: int = MAX_CONTACTS):
+                 max_contacts: int | None = None, projectiles: int = 0):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -101,6 +110,11 @@ class Simulator:
         self.control = Control.zeros(self.model)
         n, nv, dofs = num_envs, character.nv, max(character.num_dofs, 1)
         self.contacts = contacts
+        if projectiles < 0 or (projectiles and not contacts):
+            raise ValueError(f"projectiles ({projectiles}) must be >= 0 and need contacts=True")
+        self.num_projectiles = int(projectiles)
+        if max_contacts is None:
+            max_contacts = MAX_CONTACTS + PROJECTILE_CONTACTS * self.num_projectiles
         if contacts:
             if contact_time_constant < 2.0 * self.timestep * (1.0 - 1e-6):
                 raise ValueError(f"contact_time_constant {contact_time_constant} s is below 2·timestep = {2 * self.timestep} s (unstable)")
@@ -112,6 +126,7 @@ class Simulator:
         self.terrain = terrain
         self.num_limit_rows = dofs  # one joint-limit row per DOF, then three rows (normal, two friction) per contact
         rows = dofs + (3 * max_contacts if contacts else 0)
+        columns = nv + 6 * self.num_projectiles  # the character's velocities, then each cube's
 
         def zeros(shape, dtype=float):
             return wp.zeros(shape, dtype=dtype, device=self.device)
@@ -120,29 +135,34 @@ class Simulator:
         self.inertia_diagonal = zeros((n, nv))
         self.rhs = zeros((n, nv))
         self.factor = zeros((n, nv, nv))
-        self.free_velocity = zeros((n, nv))
-        self._free_velocity_column = self.free_velocity.reshape((n, nv, 1))  # the solve works on a column
-        self.velocity = zeros((n, nv))
+        self.free_velocity = zeros((n, columns))
+        self._free_velocity_column = self.free_velocity.reshape((n, columns, 1))  # the solve works on a column
+        self.velocity = zeros((n, columns))
         self.limit_side = zeros((n, dofs), int)
-        self.row_jacobian = zeros((n, rows, nv))
+        self.row_jacobian = zeros((n, rows, columns))
         self.row_active = zeros((n, rows), int)
         self.row_reference_velocity = zeros((n, rows))
         self.row_impedance = zeros((n, rows))
         self.row_impulse = zeros((n, rows))
         self.row_index = zeros((n, rows), int)
         self.row_bias = zeros((n, rows))
-        self.response = zeros((n, nv, rows))
+        self.response = zeros((n, columns, rows))
         self.delassus = zeros((n, rows, rows))
         self.target_momentum = zeros(n, wp.spatial_vector)
+        k = self.num_projectiles
+        self.projectile_transform_array = wp.array(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, k, 1)).astype(np.float32),
+                                                   dtype=wp.transform, device=self.device)
+        self.projectile_velocity_array = zeros((n, 6 * k))
+        self.projectile_size, self.projectile_mass = wp.ones((n, k), dtype=float, device=self.device), wp.ones((n, k), dtype=float, device=self.device)
+        self.projectile_active_array = zeros((n, k), int)
         if contacts:
-            self.slots = ContactSlots.from_character(character, self.device, self_collision)
-            ground, pairs = self.slots.num_ground, self.slots.num_pairs
-            self.ground_point, self.ground_normal_world = zeros((n, ground), wp.vec3), zeros((n, ground), wp.vec3)
-            self.ground_distance = zeros((n, ground))
-            self.pair_point_a, self.pair_point_b = zeros((n, pairs), wp.vec3), zeros((n, pairs), wp.vec3)
-            self.pair_normal, self.pair_distance = zeros((n, pairs), wp.vec3), zeros((n, pairs))
+            self.slots = ContactSlots.from_character(character, self.device, self_collision, k)
+            slots = self.slots.num_slots
+            # Per slot: point on body a, point on body b, normal from b to a, signed distance (ContactSlots.ranges).
+            self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3), zeros((n, slots), wp.vec3)
+            self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3), zeros((n, slots))
             self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
-            self.slot_impulse = zeros((n, ground + pairs), wp.vec3)
+            self.slot_impulse = zeros((n, slots), wp.vec3)
             flat = terrain or Terrain(TerrainConfig(kind="flat", size_m=1.0, cell_m=0.5), n, self.device)
             self._heightfield = (int(terrain is not None), flat.heights, flat.cell, flat.offsets)
         if fixed_gains:
@@ -210,6 +230,10 @@ class Simulator:
                           s.qd, h],
                          [self.factor, self._free_velocity_column]),
         ]
+        if self.num_projectiles:
+            launches.append(self._launch(integrate.projectile_free_velocity, (n, self.num_projectiles),
+                                         [self.gravity, h, self.projectile_velocity_array, self.projectile_active_array],
+                                         [self.free_velocity]))
         velocity = self.free_velocity
         limits = self.joint_limits and self.character.num_dofs > 0
         if self.contacts:
@@ -223,13 +247,15 @@ class Simulator:
                                                  [self.limit_side, self.row_jacobian, self.row_active, self.row_reference_velocity,
                                                   self.row_impedance, self.row_impulse]))
                 launches += [
-                    self._launch(constraints.constraint_response, n, [m.dof_parent, self.factor, self.row_jacobian, self.row_active],
+                    self._launch(constraints.constraint_response, n,
+                                 [m.dof_parent, self.factor, self.row_jacobian, self.row_active, self.projectile_mass,
+                                  self.projectile_size],
                                  [self.response, self.delassus]),
                     self._launch(constraints.projected_gauss_seidel, n,
                                  [self.free_velocity, self.row_jacobian, self.row_active, self.row_reference_velocity,
                                   self.row_impedance, self.delassus, self.pgs_iterations, self.num_limit_rows, self.friction],
                                  [self.row_index, self.row_bias, self.row_impulse]),
-                    self._launch(constraints.constrained_velocity, (n, self.character.nv),
+                    self._launch(constraints.constrained_velocity, (n, self.velocity.shape[1]),
                                  [self.free_velocity, self.row_active, self.row_impulse, self.response], [self.velocity]),
                 ]
             velocity = self.velocity
@@ -238,11 +264,16 @@ class Simulator:
                                          [self.contact_slot, self.contact_count, self.row_impulse, self.num_limit_rows],
                                          [self.slot_impulse]))
             if self.conserve_momentum:
-                launches.append(self._launch(constraints.ground_contact_momentum, n,
+                launches.append(self._launch(constraints.external_contact_momentum, n,
                                              [self.contact_slot, self.contact_count, self.row_impulse, self.num_limit_rows,
-                                              self.ground_point, self.ground_normal_world, m.link_mass, s.link_moment, s.link_transform],
+                                              self.slots.body_a, self.slots.body_b, self.slot_point_a, self.slot_point_b,
+                                              self.slot_normal, m.link_mass, s.link_moment, s.link_transform],
                                              [self.target_momentum]))
         launches.append(self._launch(integrate.integrate, n, [h, velocity], [s.q, s.qd]))
+        if self.num_projectiles:
+            launches.append(self._launch(integrate.integrate_projectiles, (n, self.num_projectiles),
+                                         [h, velocity, self.projectile_active_array],
+                                         [self.projectile_velocity_array, self.projectile_transform_array]))
         launches += self._record_kinematics()
         if self.conserve_momentum:
             launches.append(self._launch(integrate.momentum_projection, n,
@@ -253,23 +284,33 @@ class Simulator:
         return launches
 
     def _record_contacts(self) -> list:
-        """Collision slots at the current poses, then the contact rows of the slots within the margin."""
+        """Collision slots at the current poses, then the contact rows of the slots within reach."""
         m, s, n, sl = self.model, self.state, self.num_envs, self.slots
         use_heightfield, heights, cell, offsets = self._heightfield
+        slot_outputs = [self.slot_point_a, self.slot_point_b, self.slot_normal, self.slot_distance]
         launches = [self._launch(contact_kernels.ground_contacts, (n, sl.num_ground),
                                  [s.link_transform, sl.ground_link, sl.ground_point, sl.ground_radius, use_heightfield,
-                                  self.ground_normal, self.ground_offset, heights, cell, offsets],
-                                 [self.ground_point, self.ground_normal_world, self.ground_distance])]
+                                  self.ground_normal, self.ground_offset, heights, cell, offsets], slot_outputs)]
         if sl.num_pairs:
             launches.append(self._launch(contact_kernels.pair_contacts, (n, sl.num_pairs),
                                          [s.link_transform, sl.pair_link_a, sl.pair_link_b, sl.segment_start, sl.segment_end,
-                                          sl.segment_radius, sl.shape_kind, sl.shape_transform, sl.shape_size],
-                                         [self.pair_point_a, self.pair_point_b, self.pair_normal, self.pair_distance]))
+                                          sl.segment_radius, sl.shape_kind, sl.shape_transform, sl.shape_size, sl.ranges["self"].start],
+                                         slot_outputs))
+        if self.num_projectiles:
+            launches.append(self._launch(contact_kernels.projectile_contacts, (n, self.num_projectiles, sl.projectile_entries),
+                                         [s.link_transform, self.projectile_transform_array, self.projectile_size,
+                                          self.projectile_active_array, sl.projectile_kind, sl.projectile_link, sl.projectile_corner,
+                                          sl.projectile_segment_start, sl.projectile_segment_end, sl.projectile_segment_radius,
+                                          sl.projectile_shape_kind, sl.projectile_shape_transform, sl.projectile_shape_size,
+                                          use_heightfield, self.ground_normal, self.ground_offset, heights, cell, offsets,
+                                          sl.ranges["projectile"].start],
+                                         slot_outputs))
+        reach = self.contact_margin + SPECULATIVE_SPEED * self.timestep
         launches.append(self._launch(constraints.contact_rows, n,
-                                     [s.qd, sl.ground_link, self.ground_point, self.ground_normal_world, self.ground_distance,
-                                      sl.pair_link_a, sl.pair_link_b, self.pair_point_a, self.pair_point_b, self.pair_normal,
-                                      self.pair_distance, m.link_parent, m.link_dof_start, m.link_dof_count, s.link_transform,
-                                      s.joint_anchor_world, s.dof_axis_world, self.contact_margin, self.timestep,
+                                     [s.qd, self.projectile_velocity_array, self.free_velocity, sl.body_a, sl.body_b,
+                                      self.slot_point_a, self.slot_point_b, self.slot_normal, self.slot_distance, m.link_parent,
+                                      m.link_dof_start, m.link_dof_count, s.link_transform, s.joint_anchor_world, s.dof_axis_world,
+                                      self.projectile_transform_array, self.contact_margin, reach, self.timestep,
                                       self.contact_time_constant, CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, self.num_limit_rows,
                                       self.slot_impulse],
                                      [self.contact_slot, self.contact_count, self.row_jacobian, self.row_active,
@@ -352,6 +393,32 @@ class Simulator:
         _assign(self.control.link_force, force)
         _assign(self.control.link_torque, torque)
 
+    def set_projectiles(self, position, velocity, size, mass, angular_velocity=None, active=None):
+        """Throw the cubes: centre position (m), velocity (m/s) and angular velocity (rad/s) in the world
+        frame, each (num_envs, projectiles, 3); edge length (m) and mass (kg), each (num_envs, projectiles);
+        `active` (num_envs, projectiles) is nonzero for the cubes in play (default: all), the others are parked."""
+        k = self.num_projectiles
+        if k == 0:
+            raise ValueError("this simulator has no projectiles (Simulator(..., projectiles=K))")
+        shape = (self.num_envs, k)
+
+        def host(value, shape_of, name):
+            value = _as_array(value, shape_of, name)
+            return value.cpu().numpy() if isinstance(value, torch.Tensor) else value
+
+        position, velocity = host(position, shape + (3,), "position"), host(velocity, shape + (3,), "velocity")
+        spin = np.zeros(shape + (3,)) if angular_velocity is None else host(angular_velocity, shape + (3,), "angular_velocity")
+        size, mass = host(size, shape, "size"), host(mass, shape, "mass")
+        active = np.ones(shape) if active is None else host(active, shape, "active")
+        if not (np.all(size > 0.0) and np.all(mass > 0.0)):
+            raise ValueError("projectile size and mass must be > 0")
+        identity = np.tile([0.0, 0.0, 0.0, 1.0], shape + (1,))
+        self.projectile_transform_array.assign(np.concatenate([position, identity], axis=-1).astype(np.float32))
+        self.projectile_velocity_array.assign(np.concatenate([velocity, spin], axis=-1).reshape(self.num_envs, 6 * k).astype(np.float32))
+        self.projectile_size.assign(size.astype(np.float32))
+        self.projectile_mass.assign(mass.astype(np.float32))
+        self.projectile_active_array.assign((active != 0).astype(np.int32))
+
     # -- zero-copy torch views
     def _view(self, name: str, array: wp.array) -> torch.Tensor:
         if name not in self._views:
@@ -383,6 +450,29 @@ class Simulator:
     def applied_torque(self) -> torch.Tensor:
         """(num_envs, num_dofs) explicit servo torque of the last substep, clamped to ±torque_limit (N·m)."""
         return self._view("applied_torque", self.applied_torque_array)
+
+    @property
+    def projectile_transform(self) -> torch.Tensor:
+        """(num_envs, projectiles, 7): cube centre, then quaternion x, y, z, w."""
+        return self._view("projectile_transform", self.projectile_transform_array)
+
+    @property
+    def projectile_velocity(self) -> torch.Tensor:
+        """(num_envs, projectiles, 6): world linear, then world angular velocity."""
+        return self._view("projectile_velocity", self.projectile_velocity_array).view(self.num_envs, self.num_projectiles, 6)
+
+    @property
+    def projectile_active(self) -> torch.Tensor:
+        return self._view("projectile_active", self.projectile_active_array)
+
+    def contact_distance(self, kind: str = "ground") -> torch.Tensor:
+        """(num_envs, slots) signed distances (m, negative = penetration) of one kind of collision slot
+        ("ground", "self" or "projectile") at the poses the last substep started from."""
+        if not self.contacts:
+            raise ValueError("contact_distance needs a simulator with contacts=True")
+        if kind not in self.slots.ranges:
+            raise ValueError(f"unknown slot kind {kind!r}; expected one of {sorted(self.slots.ranges)}")
+        return self._view("slot_distance", self.slot_distance)[:, self.slots.ranges[kind]]
 
     # -- validation (numpy, float64; these launch outside the recorded step)
     def mass_matrix(self) -> np.ndarray:

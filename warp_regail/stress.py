@@ -1,5 +1,6 @@
 """A character's stress test before training: random servo targets and gains (0 and max among them)
-on flat or Perlin ground; envs that go non-finite are detected, reset and counted, never propagated."""
+on flat or Perlin ground, optionally with cubes thrown at it; envs that go non-finite are detected,
+reset and counted, never propagated."""
 
 from __future__ import annotations
 
@@ -7,15 +8,31 @@ import numpy as np
 import torch
 
 from .character import load_character
-from .simulator import Simulator
+from .projectiles import throw_at
+from .simulator import PGS_ITERATIONS, Simulator
 from .terrain import Terrain, TerrainConfig
+
+THROW_INTERVAL = 30  # control steps between throws (1 s at 30 Hz)
+THROW_DISTANCE = 1.5  # m from the aimed-at link
+THROW_SPEED = (3.0, 8.0)  # m/s
+CUBE_SIZE = (0.1, 0.3)  # m, edge
+CUBE_MASS = (1.0, 10.0)  # kg
+
+
+def random_throw(sim, rng):
+    """A cube per env at a random link, from a random side, slightly above it."""
+    envs = sim.num_envs
+    throw_at(sim, rng.integers(0, sim.character.num_links, envs), rng.uniform(0.0, 2.0 * np.pi, envs), rng.uniform(0.0, 0.4, envs),
+             THROW_DISTANCE, rng.uniform(*THROW_SPEED, envs), rng.uniform(*CUBE_SIZE, envs), rng.uniform(*CUBE_MASS, envs),
+             spin=rng.normal(0.0, 3.0, (envs, 3)))
 
 
 def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "flat", device: str | None = None,
-           seed: int = 0) -> dict:
+           seed: int = 0, projectiles: bool = False, pgs_iterations: int = PGS_ITERATIONS) -> dict:
     character = load_character(character_name_or_path)
     field = Terrain(TerrainConfig(kind=terrain, seed=seed), envs, device)
-    sim = Simulator(character, envs, device, contacts=True, terrain=field if terrain == "perlin" else None)
+    sim = Simulator(character, envs, device, contacts=True, terrain=field if terrain == "perlin" else None,
+                    projectiles=int(projectiles), pgs_iterations=pgs_iterations)
     rng = np.random.default_rng(seed)
     rest = np.tile(character.rest_q(), (envs, 1))
     rest[:, 2] += field.surface(np.zeros((envs, 3)))[0] + 0.02
@@ -24,28 +41,35 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
     lower, upper = character.dof_array("lower"), character.dof_array("upper")
     kp_max, kd_max = character.dof_array("stiffness_max"), character.dof_array("damping_max")
     shape = (envs, character.num_dofs)
-    nonfinite, deepest_ground, deepest_self, worst_limit = 0, 0.0, 0.0, 0.0
+    deepest = {kind: 0.0 for kind in sim.slots.ranges}
+    nonfinite, worst_limit, throws = 0, 0.0, 0
     for step in range(steps):
+        if projectiles and step % THROW_INTERVAL == 0:
+            random_throw(sim, rng)
+            throws += envs
         # Gains drawn from {0, uniform, max} so that the extremes are exercised as often as the middle.
         pick = rng.integers(0, 3, shape)
         scale = np.where(pick == 0, 0.0, np.where(pick == 1, rng.uniform(0.0, 1.0, shape), 1.0))
         sim.set_targets(rng.uniform(lower, upper, shape), scale * kp_max, scale * kd_max)
         sim.step()
-        bad = ~(torch.isfinite(sim.q).all(dim=1) & torch.isfinite(sim.qd).all(dim=1))
+        bad = ~(torch.isfinite(sim.q).all(dim=1) & torch.isfinite(sim.qd).all(dim=1)
+                & torch.isfinite(sim.projectile_transform).all(dim=(1, 2)) & torch.isfinite(sim.projectile_velocity).all(dim=(1, 2)))
         count = int(bad.sum().item())
         if count:
             nonfinite += count
             sim.q[bad] = start_q[bad]
             sim.qd[bad] = 0.0
+            sim.projectile_active[bad] = 0
             sim.reset_envs(bad.to(torch.int32))
         good = (~bad).cpu().numpy()
-        ground, pairs = sim.ground_distance.numpy()[good], sim.pair_distance.numpy()[good]
-        deepest_ground = max(deepest_ground, float(-ground.min()) if ground.size else 0.0)
-        deepest_self = max(deepest_self, float(-pairs.min()) if pairs.size else 0.0)
+        for kind in deepest:
+            distance = sim.contact_distance(kind).cpu().numpy()[good]
+            deepest[kind] = max(deepest[kind], float(-distance.min()) if distance.size else 0.0)
         angles = sim.q.cpu().numpy()[good, 7:]
         if angles.size:
             worst_limit = max(worst_limit, float(np.maximum(lower - angles, angles - upper).max()))
     return {"character": character.name, "envs": envs, "control_steps": steps, "env_steps": envs * steps,
-            "terrain": terrain, "device": sim.device, "nonfinite_envs": nonfinite,
-            "worst_penetration_m": max(deepest_ground, deepest_self, 0.0), "worst_ground_penetration_m": max(deepest_ground, 0.0),
-            "worst_self_penetration_m": max(deepest_self, 0.0), "worst_limit_violation_rad": max(worst_limit, 0.0)}
+            "terrain": terrain, "device": sim.device, "pgs_iterations": pgs_iterations, "cubes_thrown": throws, "nonfinite_envs": nonfinite,
+            "worst_penetration_m": max(max(deepest.values()), 0.0),
+            **{f"worst_{kind}_penetration_m": max(value, 0.0) for kind, value in deepest.items()},
+            "worst_limit_violation_rad": max(worst_limit, 0.0)}

@@ -30,13 +30,13 @@ def raise_mismatch(name: str):
     raise InputError(f"checkpoint does not match this run: its environment state has no '{name}'")
 
 
-def make_env(config: Config, num_envs: int | None = None, seed: int | None = None) -> Env:
+def make_env(config: Config, num_envs: int | None = None, seed: int | None = None, projectiles: int = 0) -> Env:
     character = load_character(config.character)
     clip = load_clip(bundled_clip_path(character), character)
     e, t = config.env, config.task
     settings = EnvSettings(num_envs=num_envs or e.num_envs, control_hz=e.control_hz, episode_seconds=e.episode_seconds,
                            fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,
-                           fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty)
+                           fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles)
     return Env(character, clip, settings, config.device, config.seed if seed is None else seed)
 
 

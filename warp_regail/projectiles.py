@@ -1,0 +1,25 @@
+"""Throwing the simulator's cubes at the character (the paper's projectile comparison, §6.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def throw_at(sim, link, heading, elevation, distance, speed, size, mass, spin=None):
+    """Throw one cube per env at a link: from `distance` (m) away along the world heading (rad) and
+    elevation (rad) seen from the link's origin, at `speed` (m/s) on the ballistic path that reaches
+    it; edge `size` (m), `mass` (kg), angular velocity `spin` (num_envs, 3) rad/s. Every argument but
+    `sim` is a scalar or one value per env."""
+    envs = sim.num_envs
+    per_env = lambda value: np.broadcast_to(np.asarray(value, dtype=np.float64), (envs,))
+    link, heading, elevation = per_env(link).astype(int), per_env(heading), per_env(elevation)
+    if np.any(link < 0) or np.any(link >= sim.character.num_links):
+        raise ValueError(f"link index out of range 0..{sim.character.num_links - 1}: {link}")
+    aim = sim.link_transform.cpu().numpy()[np.arange(envs), link, :3].astype(np.float64)
+    direction = np.stack([np.cos(elevation) * np.cos(heading), np.cos(elevation) * np.sin(heading), np.sin(elevation)], axis=1)
+    start = aim + per_env(distance)[:, None] * direction
+    flight = (per_env(distance) / per_env(speed))[:, None]
+    velocity = (aim - start) / flight - 0.5 * np.asarray(sim.gravity, dtype=np.float64) * flight
+    spin = np.zeros((envs, 3)) if spin is None else np.asarray(spin, dtype=np.float64).reshape(envs, 3)
+    sim.set_projectiles(start[:, None], velocity[:, None], per_env(size)[:, None], per_env(mass)[:, None],
+                        angular_velocity=spin[:, None])
