@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+import warp as wp
 
 from .character import load_character
 from .projectiles import throw_at
@@ -43,6 +44,8 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
     shape = (envs, character.num_dofs)
     deepest = {kind: 0.0 for kind in sim.slots.ranges}
     nonfinite, worst_limit, throws = 0, 0.0, 0
+    if wp.get_device(sim.device).is_cuda:  # torch on Warp's stream: reads and resets are ordered with the kernels
+        torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(sim.device)))
     for step in range(steps):
         if projectiles and step % THROW_INTERVAL == 0:
             random_throw(sim, rng)
