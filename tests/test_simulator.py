@@ -172,6 +172,25 @@ def test_momentum_is_conserved_under_servo_drive(name, device):
             assert np.abs(angular).max() <= 1e-2
 
 
+def test_pulling_a_hand_adds_force_times_time(device):
+    """The paper's pull (Figure 4): a constant world force on one hand of a floating character changes its
+    linear momentum by F·t, whatever the servos do."""
+    character = load_character("humanoid")
+    oracle = Oracle(character)
+    simulator = Simulator(character, 1, device=device, gravity=False)
+    kp, kd = character.dof_array("stiffness_max")[None], character.dof_array("damping_max")[None]
+    simulator.set_targets(np.zeros((1, character.num_dofs)), 0.5 * kp, 0.5 * kd)
+    force = np.zeros((1, character.num_links, 3))
+    force[0, character.link_index("right_hand")] = [-150.0, 0.0, 40.0]
+    simulator.set_external_wrench(force)
+    for _ in range(15):
+        simulator.step()
+    q, qd = simulator.q.cpu().numpy().astype(np.float64), simulator.qd.cpu().numpy().astype(np.float64)
+    linear, _ = oracle.momentum(q[0], qd[0])
+    expected = force[0].sum(axis=0) * 0.5
+    assert np.abs(linear - expected).max() <= 0.01 * np.linalg.norm(expected)
+
+
 @pytest.mark.parametrize("name", OURS)
 def test_kinetic_energy_drift_without_servos(name, device):
     """No servos, gravity, damping or limits: kinetic energy drifts < 1% over 10 s at h = 1/240 s, from a

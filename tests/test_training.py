@@ -169,7 +169,8 @@ def test_play_throws_scripted_cubes_into_the_usd(tmp_path):
     result = train("train", "--run-dir", str(run_dir), "--max-samples", "32", "--no-usd", "--json", *SMALL)
     assert result.returncode == 0, result.stderr
     script = tmp_path / "throw.json"
-    script.write_text(json.dumps([{"t": 0, "speed": 0.0}, {"t": 0.5, "throw": {"link": "torso", "mass": 5, "speed": 5, "size": 0.25}}]))
+    script.write_text(json.dumps([{"t": 0, "speed": 0.0, "pull": {"link": "right_hand", "force": [-100, 0, 0]}},
+                                  {"t": 0.3, "pull": None}, {"t": 0.5, "throw": {"link": "torso", "mass": 5, "speed": 5, "size": 0.25}}]))
     out = tmp_path / "throw.usda"
     result = train("play", "--run-dir", str(run_dir), "--goals", str(script), "--seconds", "1.0", "--out", str(out), "--json")
     assert result.returncode == 0, result.stderr
@@ -182,6 +183,8 @@ def test_play_throws_scripted_cubes_into_the_usd(tmp_path):
     assert imageable.ComputeVisibility(20) == UsdGeom.Tokens.inherited
     positions = [np.array(xform.ComputeLocalToWorldTransform(frame).ExtractTranslation()) for frame in (16, 20)]
     assert 4 * 5.0 / 30 * 0.7 <= np.linalg.norm(positions[1] - positions[0]) <= 4 * 5.0 / 30 * 1.5  # in flight at ~5 m/s
-    script.write_text(json.dumps([{"t": 0, "throw": {"mass": -1}}]))
-    result = train("play", "--run-dir", str(run_dir), "--goals", str(script), "--out", str(tmp_path / "bad.usda"))
-    assert result.returncode == 1 and "mass must be a positive number" in result.stderr and not (tmp_path / "bad.usda").exists()
+    for goal, message in (({"throw": {"mass": -1}}, "mass must be a positive number"), ({"pull": {"link": "tail", "force": [1, 0, 0]}},
+                                                                                       "'tail' is not a link"), ({"pull": {"force": 3}}, "'pull' is null")):
+        script.write_text(json.dumps([{"t": 0, **goal}]))
+        result = train("play", "--run-dir", str(run_dir), "--goals", str(script), "--out", str(tmp_path / "bad.usda"))
+        assert result.returncode == 1 and message in result.stderr and not (tmp_path / "bad.usda").exists(), result.stderr

@@ -20,7 +20,7 @@ from .learn.runner import CHECKPOINT, make_env
 from .projectiles import throw_at
 from .usd import Recorder
 
-GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand", "throw"}
+GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand", "throw", "pull"}
 # A scripted throw: a cube at a link, from a side relative to the character's facing (0 = from the front).
 THROW_DEFAULTS = {"link": None, "size": 0.2, "mass": 5.0, "speed": 5.0, "from_deg": 0.0, "elevation_deg": 10.0, "distance": 1.5}
 # Fixed evaluation scenarios: target speed (m/s), direction of motion, facing relative to it (deg).
@@ -67,20 +67,37 @@ def read_goal_script(path: str) -> list:
             for key in ("size", "mass", "speed", "distance"):
                 if not isinstance(goal["throw"][key], (int, float)) or goal["throw"][key] <= 0:
                     raise InputError(f"{path}: goal {i}: throw {key} must be a positive number, got {goal['throw'][key]!r}")
+        pull = goal.get("pull")
+        if pull is not None and not (isinstance(pull, dict) and set(pull) == {"link", "force"} and isinstance(pull["link"], str)
+                                     and isinstance(pull["force"], list) and len(pull["force"]) == 3
+                                     and all(isinstance(f, (int, float)) for f in pull["force"])):
+            raise InputError(f"{path}: goal {i}: 'pull' is null (release) or {{\"link\": NAME, \"force\": [fx, fy, fz]}} (N, world)")
     sizes = {goal["throw"]["size"] for goal in goals if "throw" in goal}
     if len(sizes) > 1:
         raise InputError(f"{path}: the throws use sizes {sorted(sizes)}; one script throws one size of cube (the USD has one)")
     return sorted(goals, key=lambda goal: goal["t"])
 
 
+def link_of(character, name: str) -> int:
+    try:
+        return character.link_index(name)
+    except KeyError:
+        raise InputError(f"link {name!r} is not a link of {character.name}") from None
+
+
+def scripted_pull(env, pull):
+    """A constant world force on a link's centre of mass (the paper's pull by the hand), or none."""
+    force = np.zeros((env.sim.num_envs, env.character.num_links, 3))
+    if pull is not None:
+        force[:, link_of(env.character, pull["link"])] = pull["force"]
+    env.sim.set_external_wrench(force)
+
+
 def scripted_throw(env, throw: dict):
     """Throw the env's cube as a goal script says, aimed at the named link (default: the torso or root)."""
     character = env.character
-    name = throw["link"] or next((link.name for link in character.links if link.name in ("torso", "chest")), character.links[0].name)
-    try:
-        link = character.link_index(name)
-    except (KeyError, ValueError):
-        raise InputError(f"throw link {name!r} is not a link of {character.name}") from None
+    link = link_of(character, throw["link"] or next((link.name for link in character.links if link.name in ("torso", "chest")),
+                                                  character.links[0].name))
     root = env.sim.link_transform.cpu().numpy()[0, 0].astype(np.float64)
     x, y, z, w = root[3:7]
     facing = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -117,11 +134,12 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
         t = frame * env.dt
         for goal in goals:
             if goal["t"] <= t:
-                current.update({k: v for k, v in goal.items() if k != "t"})
+                current.update({k: v for k, v in goal.items() if k not in ("t", "throw")})
         set_goals(env, current.get("speed", 0.0), current.get("direction_deg", 0.0), current.get("facing_deg"),
                   current.get("gaze_yaw_deg", 0.0), current.get("gaze_pitch_deg", 0.0), current.get("hand"))
         while throws and throws[0]["t"] <= t:
             scripted_throw(env, throws.pop(0)["throw"])
+        scripted_pull(env, current.get("pull"))
         observations, _, terminated, _, _ = env.step(actor_critic.mean_action(observations).clamp(-1.0, 1.0))
         falls += int(terminated.sum().item())
         cubes = {}
