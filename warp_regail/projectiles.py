@@ -5,10 +5,21 @@ from __future__ import annotations
 import numpy as np
 
 
+def clear_of_ground(sim, points: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """Points (num_envs, 3) raised until they are `clearance` (m) above the terrain or the ground plane:
+    a cube must not start inside the ground (on hills the start beside a low link can be underground)."""
+    if sim.terrain is not None:
+        height, _ = sim.terrain.surface(points)
+        return np.concatenate([points[:, :2], np.maximum(points[:, 2], height + clearance)[:, None]], axis=1)
+    normal = np.asarray(sim.ground_normal, dtype=np.float64)
+    gap = points @ normal - sim.ground_offset
+    return points + np.maximum(clearance - gap, 0.0)[:, None] * normal
+
+
 def throw_at(sim, link, heading, elevation, distance, speed, size, mass, spin=None):
     """Throw one cube per env at a link: from `distance` (m) away along the world heading (rad) and
-    elevation (rad) seen from the link's origin, at `speed` (m/s) on the ballistic path that reaches
-    it; edge `size` (m), `mass` (kg), angular velocity `spin` (num_envs, 3) rad/s. Every argument but
+    elevation (rad) seen from the link's origin (raised above the ground where that is below it), at
+    `speed` (m/s) on the ballistic path that reaches it; edge `size` (m), `mass` (kg), angular velocity `spin` (num_envs, 3) rad/s. Every argument but
     `sim` is a scalar or one value per env."""
     envs = sim.num_envs
     per_env = lambda value: np.broadcast_to(np.asarray(value, dtype=np.float64), (envs,))
@@ -18,7 +29,8 @@ def throw_at(sim, link, heading, elevation, distance, speed, size, mass, spin=No
     aim = sim.link_transform.cpu().numpy()[np.arange(envs), link, :3].astype(np.float64)
     direction = np.stack([np.cos(elevation) * np.cos(heading), np.cos(elevation) * np.sin(heading), np.sin(elevation)], axis=1)
     start = aim + per_env(distance)[:, None] * direction
-    flight = (per_env(distance) / per_env(speed))[:, None]
+    start = clear_of_ground(sim, start, 0.5 * np.sqrt(3.0) * per_env(size) + sim.contact_margin)
+    flight = (np.linalg.norm(aim - start, axis=1) / per_env(speed))[:, None]
     velocity = (aim - start) / flight - 0.5 * np.asarray(sim.gravity, dtype=np.float64) * flight
     spin = np.zeros((envs, 3)) if spin is None else np.asarray(spin, dtype=np.float64).reshape(envs, 3)
     sim.set_projectiles(start[:, None], velocity[:, None], per_env(size)[:, None], per_env(mass)[:, None],

@@ -23,7 +23,7 @@ CUBE_MASS = (1.0, 10.0)  # kg
 def random_throw(sim, rng):
     """A cube per env at a random link, from a random side, slightly above it."""
     envs = sim.num_envs
-    throw_at(sim, rng.integers(0, sim.character.num_links, envs), rng.uniform(0.0, 2.0 * np.pi, envs), rng.uniform(0.0, 0.4, envs),
+    throw_at(sim, rng.integers(0, sim.character.num_links, envs), rng.uniform(0.0, 2.0 * np.pi, envs), rng.uniform(0.1, 0.5, envs),
              THROW_DISTANCE, rng.uniform(*THROW_SPEED, envs), rng.uniform(*CUBE_SIZE, envs), rng.uniform(*CUBE_MASS, envs),
              spin=rng.normal(0.0, 3.0, (envs, 3)))
 
