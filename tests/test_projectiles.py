@@ -118,3 +118,26 @@ def test_projectile_input_errors():
         sim.set_projectiles(np.zeros((1, 1, 3)), np.zeros((2, 1, 3)), np.ones((2, 1)), np.ones((2, 1)))
     with pytest.raises(ValueError, match="> 0"):
         sim.set_projectiles(np.zeros((2, 1, 3)), np.zeros((2, 1, 3)), np.zeros((2, 1)), np.ones((2, 1)))
+
+
+def test_throws_start_above_the_terrain_on_a_path_through_the_link(device):
+    from warp_regail.projectiles import throw_at
+    from warp_regail.terrain import Terrain, TerrainConfig
+
+    character = load_character("humanoid")
+    envs = 16
+    terrain = Terrain(TerrainConfig(kind="perlin", seed=3), envs, device)
+    sim = Simulator(character, envs, device, contacts=True, terrain=terrain, projectiles=1)
+    q = np.tile(character.rest_q(), (envs, 1))
+    q[:, 2] += terrain.surface(np.zeros((envs, 3)))[0]
+    sim.set_state(q, np.zeros((envs, character.nv)))
+    foot, size, speed = character.link_index("right_foot"), 0.3, 6.0
+    throw_at(sim, foot, np.linspace(0.0, 2.0 * np.pi, envs, endpoint=False), 0.0, 1.5, speed, size, 2.0)
+    start = sim.projectile_transform.cpu().numpy()[:, 0, :3].astype(np.float64)
+    velocity = sim.projectile_velocity.cpu().numpy()[:, 0, :3].astype(np.float64)
+    height, _ = terrain.surface(start)
+    assert np.all(start[:, 2] - height >= 0.5 * math.sqrt(3.0) * size - 1e-4)  # no corner underground, whatever the spin
+    aim = sim.link_transform.cpu().numpy()[:, foot, :3].astype(np.float64)
+    flight = np.linalg.norm(aim - start, axis=1, keepdims=True) / speed
+    reached = start + velocity * flight + 0.5 * np.asarray(character.gravity) * flight ** 2
+    assert np.abs(reached - aim).max() <= 1e-4
