@@ -141,3 +141,20 @@ def test_throws_start_above_the_terrain_on_a_path_through_the_link(device):
     flight = np.linalg.norm(aim - start, axis=1, keepdims=True) / speed
     reached = start + velocity * flight + 0.5 * np.asarray(character.gravity) * flight ** 2
     assert np.abs(reached - aim).max() <= 1e-4
+
+
+def test_a_throw_that_starts_inside_the_character_backs_off(device):
+    from warp_regail.projectiles import throw_at
+
+    character = load_character("humanoid")
+    sim = Simulator(character, 2, device, contacts=True, gravity=False, projectiles=1)
+    q = np.tile(character.rest_q(), (2, 1))
+    q[:, 2] += 1.0
+    sim.set_state(q, np.zeros((2, character.nv)))
+    torso = character.link_index("torso")
+    throw_at(sim, torso, [0.0, 1.5], 0.0, 0.05, 4.0, 0.2, 3.0)  # 5 cm from the torso's origin: inside the body
+    sim.collide()
+    assert float(sim.contact_distance("projectile").min()) >= sim.contact_margin
+    start = sim.projectile_transform.cpu().numpy()[:, 0, :3].astype(np.float64)
+    aim = sim.link_transform.cpu().numpy()[:, torso, :3].astype(np.float64)
+    assert np.all(np.linalg.norm(start - aim, axis=1) > 0.25)

@@ -172,6 +172,7 @@ class Simulator:
         self._dynamics = self._record_dynamics()
         self._substep = self._record_substep()
         self._velocities = self._record_velocities()
+        self._collision = self._record_collision() if contacts else []
         self._control_step = self._substep * self.substeps + self._velocities
         self._graph = None
         self._stepped = False
@@ -283,8 +284,8 @@ class Simulator:
                                          [s.link_spatial_velocity, s.qd]))
         return launches
 
-    def _record_contacts(self) -> list:
-        """Collision slots at the current poses, then the contact rows of the slots within reach."""
+    def _record_collision(self) -> list:
+        """Collision slots at the current poses."""
         m, s, n, sl = self.model, self.state, self.num_envs, self.slots
         use_heightfield, heights, cell, offsets = self._heightfield
         slot_outputs = [self.slot_point_a, self.slot_point_b, self.slot_normal, self.slot_distance]
@@ -305,17 +306,21 @@ class Simulator:
                                           use_heightfield, self.ground_normal, self.ground_offset, heights, cell, offsets,
                                           sl.ranges["projectile"].start],
                                          slot_outputs))
-        reach = self.contact_margin + SPECULATIVE_SPEED * self.timestep
-        launches.append(self._launch(constraints.contact_rows, n,
-                                     [s.qd, self.projectile_velocity_array, self.free_velocity, sl.body_a, sl.body_b,
-                                      self.slot_point_a, self.slot_point_b, self.slot_normal, self.slot_distance, m.link_parent,
-                                      m.link_dof_start, m.link_dof_count, s.link_transform, s.joint_anchor_world, s.dof_axis_world,
-                                      self.projectile_transform_array, self.contact_margin, reach, self.timestep,
-                                      self.contact_time_constant, CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, self.num_limit_rows,
-                                      self.slot_impulse],
-                                     [self.contact_slot, self.contact_count, self.row_jacobian, self.row_active,
-                                      self.row_reference_velocity, self.row_impedance, self.row_impulse]))
         return launches
+
+    def _record_contacts(self) -> list:
+        """Collision slots at the current poses, then the contact rows of the slots within reach."""
+        m, s, n, sl = self.model, self.state, self.num_envs, self.slots
+        reach = self.contact_margin + SPECULATIVE_SPEED * self.timestep
+        rows = self._launch(constraints.contact_rows, n,
+                            [s.qd, self.projectile_velocity_array, self.free_velocity, sl.body_a, sl.body_b, self.slot_point_a,
+                             self.slot_point_b, self.slot_normal, self.slot_distance, m.link_parent, m.link_dof_start,
+                             m.link_dof_count, s.link_transform, s.joint_anchor_world, s.dof_axis_world,
+                             self.projectile_transform_array, self.contact_margin, reach, self.timestep, self.contact_time_constant,
+                             CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, self.num_limit_rows, self.slot_impulse],
+                            [self.contact_slot, self.contact_count, self.row_jacobian, self.row_active, self.row_reference_velocity,
+                             self.row_impedance, self.row_impulse])
+        return self._record_collision() + [rows]
 
     def _record_velocities(self) -> list:
         m, s = self.model, self.state
@@ -358,6 +363,12 @@ class Simulator:
         self.row_impulse.zero_()  # constraint warm starts belong to the old state
         self.limit_side.zero_()
         self._run(self._kinematics + self._velocities)
+
+    def collide(self):
+        """Collision slots (contact_distance) at the current poses, outside the step: for checking a placement."""
+        if not self.contacts:
+            raise ValueError("collide needs a simulator with contacts=True")
+        self._run(self._collision)
 
     def refresh(self):
         """Poses and velocities from q and qd, after writing them through the views."""
