@@ -464,6 +464,9 @@ def test_failed_save_keeps_the_previous_checkpoint(tmp_path):
         save_checkpoint(path, objects, {"iteration": 2, "unsaveable": lambda: None})
     assert load_checkpoint(path, objects)["iteration"] == 1
     assert os.listdir(tmp_path) == ["checkpoint.pt"]
+    (tmp_path / ".checkpoint-killed.tmp").write_bytes(b"half a checkpoint")  # what a SIGKILL during a save leaves
+    save_checkpoint(path, objects, {"iteration": 3})
+    assert os.listdir(tmp_path) == ["checkpoint.pt"] and load_checkpoint(path, objects)["iteration"] == 3
 
 
 # --- configs ------------------------------------------------------------------------------------

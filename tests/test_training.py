@@ -55,12 +55,13 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
     time.sleep(1.0)
     process.send_signal(signal.SIGKILL)  # no chance to save: the last atomic checkpoint must do
     process.wait()
-    assert (run_dir / CHECKPOINT).exists() and not [p for p in os.listdir(run_dir) if p.endswith(".tmp")]
+    assert (run_dir / CHECKPOINT).exists()  # a kill during a save leaves its temporary file, never a torn checkpoint
     saved = torch.load(run_dir / CHECKPOINT, weights_only=False)["extra"]["samples"]
     result = train("train", "--resume", str(run_dir), "--max-samples", str(saved + 32), "--no-usd", "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["samples"] == saved + 32  # continued from the checkpoint, one more iteration of 4 × 8
+    assert not [p for p in os.listdir(run_dir) if p.endswith(".tmp")]  # the next save removed any stale one
 
 
 def test_bad_runs_and_names_give_one_line_errors(tmp_path):

@@ -8,6 +8,7 @@ file holds tensors and plain python values only, so `extra` must be made of thos
 
 from __future__ import annotations
 
+import glob
 import os
 import random
 import tempfile
@@ -50,6 +51,8 @@ def save_checkpoint(path: str, objects: dict, extra: dict):
     payload = {"format": FORMAT, "version": VERSION, "rng": rng_state(), "extra": extra,
                "state": {name: obj.state_dict() for name, obj in objects.items()}}
     directory = os.path.dirname(os.path.abspath(path))
+    for stale in glob.glob(os.path.join(directory, ".checkpoint-*.tmp")):  # left by a save that was killed mid-write
+        os.unlink(stale)
     descriptor, temporary = tempfile.mkstemp(prefix=".checkpoint-", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(descriptor, "wb") as file:
