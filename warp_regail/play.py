@@ -129,7 +129,7 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
     if frames < 1:
         raise InputError(f"--seconds {seconds} is shorter than one control step ({env.dt:.4f} s)")
     recorder = Recorder(env.character, frames, 1.0 / env.dt)
-    observations, current, falls = env.observations(), {}, 0
+    observations, current, falls, pulling = env.observations(), {}, 0, None
     for frame in range(frames):
         t = frame * env.dt
         for goal in goals:
@@ -139,7 +139,9 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
                   current.get("gaze_yaw_deg", 0.0), current.get("gaze_pitch_deg", 0.0), current.get("hand"))
         while throws and throws[0]["t"] <= t:
             scripted_throw(env, throws.pop(0)["throw"])
-        scripted_pull(env, current.get("pull"))
+        if current.get("pull") != pulling:  # the force stays in the simulator's controls until the script changes it
+            pulling = current.get("pull")
+            scripted_pull(env, pulling)
         observations, _, terminated, _, _ = env.step(actor_critic.mean_action(observations).clamp(-1.0, 1.0))
         falls += int(terminated.sum().item())
         cubes = {}

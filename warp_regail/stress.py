@@ -65,8 +65,9 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
             sim.projectile_active[bad] = 0
             sim.reset_envs(bad.to(torch.int32))
         good = (~bad).cpu().numpy()
-        for kind in deepest:
-            distance = sim.contact_distance(kind).cpu().numpy()[good]
+        distances = sim.slot_distance.numpy()[good]  # one host copy per step, split by slot kind
+        for kind, slots in sim.slots.ranges.items():
+            distance = distances[:, slots]
             deepest[kind] = max(deepest[kind], float(-distance.min()) if distance.size else 0.0)
         angles = sim.q.cpu().numpy()[good, 7:]
         if angles.size:
