@@ -175,8 +175,9 @@ def projected_gauss_seidel(
     row_bias: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
 ):
-    """Gauss–Seidel sweeps over the active rows (gathered first). Limit and contact-normal impulses are
-    projected onto λ ≥ 0; a contact's two friction impulses onto the disk |λ_t| ≤ μ λ_n (Coulomb)."""
+    """Gauss–Seidel sweeps over the active rows (gathered first). Limit impulses are projected onto λ ≥ 0;
+    a contact's normal impulse onto λ_n ≥ 0 and then its two friction impulses onto the disk
+    |λ_t| ≤ μ λ_n (Coulomb)."""
     env = wp.tid()
     nv = free_velocity.shape[1]
     n = int(0)
@@ -201,8 +202,16 @@ def projected_gauss_seidel(
                 residual += delassus[env, r, s] * row_impulse[env, s]
             updated = impulse - residual / (diagonal + regulariser)
             slot = (r - num_limit_rows) % 3
-            if r < num_limit_rows or slot == 0:
+            if r < num_limit_rows:
                 row_impulse[env, r] = wp.max(updated, 0.0)
+            elif slot == 0:
+                # Where friction levers a limb out of the ground (μ|A_nt| > A_nn), sweeps alternate between
+                # pressed (friction at μλ_n) and slack (λ_n = 0, friction 0) and stop in either. In the last
+                # sweep the normal keeps at least the |λ_t|/μ its friction needs: both phases end pressed.
+                lowest = float(0.0)
+                if iteration == iterations - 1 and friction > 0.0:
+                    lowest = wp.length(wp.vec2(row_impulse[env, r + 1], row_impulse[env, r + 2])) / friction
+                row_impulse[env, r] = wp.max(updated, lowest)
             else:
                 normal = r - slot
                 bound = friction * row_impulse[env, normal]
@@ -323,6 +332,34 @@ def contact_jacobian(
                           link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
 
 
+@wp.func
+def point_bias_acceleration(
+    env: int,
+    body: int,
+    point: wp.vec3,
+    gravity: wp.vec3,
+    link_transform: wp.array2d(dtype=wp.transform),
+    link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
+    link_bias_acceleration: wp.array2d(dtype=wp.spatial_vector),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    projectile_velocity: wp.array2d(dtype=float),
+):
+    """Acceleration of a point fixed to a link or a cube at zero generalised acceleration, gravity left
+    out: the velocity-product part J̇ qd that bends the point's path within a step of constant velocity."""
+    num_links = link_transform.shape[1]
+    if body < num_links:
+        velocity = link_spatial_velocity[env, body]
+        acceleration = link_bias_acceleration[env, body]
+        arm = point - wp.transform_get_translation(link_transform[env, 0])  # spatial vectors are about the root origin
+        omega = wp.spatial_top(velocity)
+        moving = wp.spatial_bottom(velocity) + wp.cross(omega, arm)
+        # The RNEA carries gravity as an upward acceleration of the base (dynamics.bias_forces): take it back out.
+        return wp.spatial_bottom(acceleration) + wp.cross(wp.spatial_top(acceleration), arm) + wp.cross(omega, moving) + gravity
+    cube = body - num_links
+    omega = wp.vec3(projectile_velocity[env, 6 * cube + 3], projectile_velocity[env, 6 * cube + 4], projectile_velocity[env, 6 * cube + 5])
+    return wp.cross(omega, wp.cross(omega, point - wp.transform_get_translation(projectile_transform[env, cube])))
+
+
 @wp.kernel
 def contact_rows(
     qd: wp.array2d(dtype=float),
@@ -341,6 +378,9 @@ def contact_rows(
     joint_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     projectile_transform: wp.array2d(dtype=wp.transform),
+    link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
+    link_bias_acceleration: wp.array2d(dtype=wp.spatial_vector),
+    gravity: wp.vec3,
     margin: float,
     reach: float,
     h: float,
@@ -379,7 +419,17 @@ def contact_rows(
                 contact_jacobian(env, first, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
                                  link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform,
                                  row_jacobian)
-                predicted = distance + h * row_dot(row_jacobian[env], first, free_velocity[env], 0)
+                # A point on a limb swinging at tens of rad/s follows an arc, not its tangent: within one step its
+                # distance changes by h·J v + ½h²·n·J̇qd, and the second term (mm per substep) would go unseen.
+                bending = wp.dot(normal, point_bias_acceleration(env, body_a[slot], slot_point_a[env, slot], gravity, link_transform,
+                                                                 link_spatial_velocity, link_bias_acceleration, projectile_transform,
+                                                                 projectile_velocity))
+                if body_b[slot] >= 0:
+                    bending -= wp.dot(normal, point_bias_acceleration(env, body_b[slot], slot_point_b[env, slot], gravity,
+                                                                      link_transform, link_spatial_velocity, link_bias_acceleration,
+                                                                      projectile_transform, projectile_velocity))
+                bend = 0.5 * h * wp.min(bending, 0.0)  # only arcs curving in: one curving out never loosens a row
+                predicted = distance + h * (row_dot(row_jacobian[env], first, free_velocity[env], 0) + bend)
                 if distance < margin or predicted < margin:
                     t1, t2 = tangent_basis(normal)
                     for r in range(1, 3):
@@ -389,9 +439,9 @@ def contact_rows(
                     normal_velocity = row_dot(row_jacobian[env], first, qd[env], 0) + row_dot(
                         row_jacobian[env], first, projectile_velocity[env], nv)
                     # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.
-                    reference = -distance / h
+                    reference = -distance / h - bend
                     if distance < 0.0:
-                        reference = (1.0 - h * b) * normal_velocity - h * k * impedance * distance
+                        reference = (1.0 - h * b) * normal_velocity - h * k * impedance * distance - bend
                     row_reference_velocity[env, first] = reference
                     row_reference_velocity[env, first + 1] = 0.0
                     row_reference_velocity[env, first + 2] = 0.0

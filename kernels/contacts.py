@@ -6,7 +6,7 @@ Every slot joins a body a to a body b: a character link (index < num_links), a p
 (sphere centre; capsule ends and middle; box corners) tested against the terrain (a heightfield, or a
 plane of any normal). Pair slots test a segment with a radius on link a (a capsule's axis, a sphere's
 centre, a box corner) against a shape on link b (sphere, capsule or box). Projectile slots test a cube's
-corners against the terrain and against the character's boxes, and every link segment against the cube.
+corners against the terrain and against every link shape, and every link segment against the cube.
 Each slot writes a world point on a, a point on b, the normal from b to a and the signed distance
 (negative = penetration) into one row of per-env slot arrays; the constraint stage turns slots closer
 than the margin into rows.
@@ -274,3 +274,13 @@ def projectile_contacts(
     contact_point_b[env, slot] = point_b
     contact_normal[env, slot] = normal
     contact_distance[env, slot] = distance
+
+
+@wp.kernel
+def track_deepest(
+    slot_distance: wp.array2d(dtype=float),
+    # in/out: per slot, the least distance since the tracker was last cleared
+    slot_deepest: wp.array2d(dtype=float),
+):
+    env, slot = wp.tid()
+    slot_deepest[env, slot] = wp.min(slot_deepest[env, slot], slot_distance[env, slot])

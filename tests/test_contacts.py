@@ -3,11 +3,14 @@
 import math
 import os
 
+import mujoco
 import numpy as np
 import pytest
+import warp as wp
 
-from conftest import DATA
+from conftest import DATA, random_state
 from warp_regail import load_character
+from warp_regail.kernels import constraints
 from warp_regail.simulator import Simulator
 from warp_regail.terrain import Terrain, TerrainConfig
 
@@ -15,6 +18,7 @@ BOX = os.path.join(DATA, "box.xml")
 G = 9.81
 RESTING_PENETRATION_M = 0.005
 FOOT_PENETRATION_M = 0.01
+RAGDOLL_REST_J = 0.02
 JOINT_JITTER_RAD_S = 0.1  # documented: standing still under max gains, no joint moves faster than this
 
 
@@ -134,16 +138,20 @@ def test_ragdolls_settle_on_perlin_terrain(name, device):
     sim.set_state(q, np.zeros((4, character.nv)))
     zero = np.zeros((4, character.num_dofs))
     sim.set_targets(zero, zero, zero)  # kp = kd = 0: a ragdoll
-    worst, speed = 0.0, []
-    for _ in range(150):
+    kinetic = {}
+    for step in range(1, 151):
         sim.step()
-        worst = max(worst, -float(sim.contact_distance('ground').min()))
-        speed.append(np.abs(sim.qd.cpu().numpy()).max(axis=1))
-    speed = np.array(speed)
-    print(f"{name} ragdoll: deepest {worst:.4f} m, fastest DOF after 1 s {speed[30]}, after 5 s {speed[-1]}")
+        if step in (30, 150):  # ½ qdᵀ H qd after 1 s and 5 s
+            qd = sim.qd.cpu().numpy().astype(np.float64)
+            kinetic[step] = 0.5 * np.einsum("ei,eij,ej->e", qd, sim.mass_matrix(), qd)
+    worst = -float(sim.deepest_contact_distance("ground").min())  # over every substep of the 5 s
+    print(f"{name} ragdoll: deepest {worst:.4f} m, kinetic energy after 1 s {kinetic[30]} J, after 5 s {kinetic[150]} J")
     assert np.all(np.isfinite(sim.q.cpu().numpy()))
     assert worst <= 0.02
-    assert np.all(speed[-1] < 0.5 * speed[30])  # coming to rest, not gaining energy
+    # Coming to rest: 98 % of the energy at 1 s gone, or less than 20 mJ left (a 30 kg body drifting at
+    # 4 cm/s; a limb still tipping over at 5 s holds more). Energy, not the fastest DOF: a paw left dangling
+    # in the air swings as a lightly damped pendulum at ~0.7 rad/s for seconds, with a few mJ.
+    assert np.all(kinetic[150] < np.maximum(0.02 * kinetic[30], RAGDOLL_REST_J))
 
 
 def leg_overlap(character, sim):
@@ -187,3 +195,106 @@ def test_crossing_legs_do_not_interpenetrate_with_self_collision(device, self_co
         assert worst <= 0.01
     else:
         assert worst > 0.02  # the same drive without self-collision crosses the legs
+
+
+@wp.kernel
+def points_bias_acceleration(
+    link: wp.array(dtype=int),
+    local_point: wp.array(dtype=wp.vec3),
+    gravity: wp.vec3,
+    link_transform: wp.array2d(dtype=wp.transform),
+    link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
+    link_bias_acceleration: wp.array2d(dtype=wp.spatial_vector),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    projectile_velocity: wp.array2d(dtype=float),
+    acceleration: wp.array2d(dtype=wp.vec3),
+):
+    env, i = wp.tid()
+    point = wp.transform_point(link_transform[env, link[i]], local_point[i])
+    acceleration[env, i] = constraints.point_bias_acceleration(env, link[i], point, gravity, link_transform, link_spatial_velocity,
+                                                               link_bias_acceleration, projectile_transform, projectile_velocity)
+
+
+@pytest.mark.parametrize("name", ["humanoid", "quadruped"])
+def test_contact_point_path_bends_as_mujoco_integrates_it(name, device):
+    """The second-order term that contact rows add to a point's motion within a step (J̇ qd, gravity left
+    out) is the second derivative of MuJoCo's forward kinematics along its integration path q ⊕ t·qd."""
+    character = load_character(name)
+    envs, rng = 3, np.random.default_rng(5)
+    q, qd = random_state(character, rng, envs)
+    qd *= 5.0  # joint rates of a few rad/s up to ~15: the arcs that matter under stress
+    sim = Simulator(character, envs, device)  # with gravity, which the term must not contain
+    sim.set_state(q, qd)
+    sim.bias_forces()
+    links = np.arange(character.num_links)
+    local = rng.normal(0.0, 0.1, (character.num_links, 3))
+    acceleration = wp.zeros((envs, character.num_links), dtype=wp.vec3, device=sim.device)
+    s = sim.state
+    wp.launch(points_bias_acceleration, dim=(envs, character.num_links), device=sim.device,
+              inputs=[wp.array(links.astype(np.int32), dtype=int, device=sim.device),
+                      wp.array(local.astype(np.float32), dtype=wp.vec3, device=sim.device), sim.gravity, s.link_transform,
+                      s.link_spatial_velocity, s.link_bias_acceleration, sim.projectile_transform_array, sim.projectile_velocity_array],
+              outputs=[acceleration])
+    model = mujoco.MjModel.from_xml_path(character.path)
+    data = mujoco.MjData(model)
+
+    def points(env, t):
+        data.qpos[:] = q[env]
+        mujoco.mj_integratePos(model, data.qpos, qd[env], t)
+        mujoco.mj_kinematics(model, data)
+        return data.xpos[1:] + np.einsum("lij,lj->li", data.xmat[1:].reshape(-1, 3, 3), local)
+
+    step = 1e-4
+    expected = np.array([(points(e, step) - 2.0 * points(e, 0.0) + points(e, -step)) / step**2 for e in range(envs)])
+    scale = np.abs(expected).max()
+    assert scale > 10.0  # the test means something: arcs of tens of m/s²
+    assert np.abs(acceleration.numpy() - expected).max() <= 1e-3 * scale
+
+
+@pytest.mark.parametrize("iterations", [20, 21])
+def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sweeps(device, iterations):
+    """One contact whose friction impulse lifts its own normal, μ|A_nt| > A_nn (a hand dragged over the
+    ground by a limb at max gains, seen under stress): plain Gauss–Seidel flips between pressed and slack on
+    alternate sweeps. The impulses returned must hold the contact (J v⁺ ≥ v_ref, up to the softness R λ_n)
+    and lie in the friction cone, whether the sweep count is even or odd."""
+    # The block of that hand's contact (rows normal, friction, friction) as measured; sinking at 2.5 m/s, sliding at 8.
+    delassus = np.array([[0.872, -1.028, -0.217], [-0.994, 1.973, 0.0], [-0.219, 0.0, 1.508]])
+    free_velocity = np.array([-2.478, 8.0, 0.0])
+    impedance, friction = 0.98, 1.0
+    arrays = dict(
+        free_velocity=wp.array(free_velocity[None].astype(np.float32), dtype=float, device=device),
+        row_jacobian=wp.array(np.eye(3)[None].astype(np.float32), dtype=float, device=device),
+        row_active=wp.array(np.ones((1, 3), np.int32), dtype=int, device=device),
+        row_reference_velocity=wp.zeros((1, 3), dtype=float, device=device),
+        row_impedance=wp.array(np.full((1, 3), impedance, np.float32), dtype=float, device=device),
+        delassus=wp.array(delassus[None].astype(np.float32), dtype=float, device=device),
+    )
+    impulse = wp.zeros((1, 3), dtype=float, device=device)
+    wp.launch(constraints.projected_gauss_seidel, dim=1, device=device,
+              inputs=list(arrays.values()) + [iterations, 0, friction],
+              outputs=[wp.zeros((1, 3), dtype=int, device=device), wp.zeros((1, 3), dtype=float, device=device), impulse])
+    normal, *tangent = impulse.numpy()[0].astype(np.float64)
+    velocity = free_velocity + delassus @ np.array([normal, *tangent])
+    softness = (1.0 - impedance) / impedance * delassus[0, 0] * normal
+    assert velocity[0] >= -softness - 1e-4
+    assert np.hypot(*tangent) <= friction * normal + 1e-5
+
+
+def test_deepest_distance_holds_the_least_of_every_substep_until_cleared(device):
+    """A box dropped at 3 m/s: the tracker's reading after a control step is the least distance over its
+    substeps (a control step's last pose alone misses the impact), and clearing forgets it."""
+    sim = box_on_plane(device, height=0.05)
+    qd = np.zeros((1, sim.character.nv))
+    qd[0, 2] = -3.0
+    sim.set_state(sim.q.cpu().numpy(), qd)
+    sim.clear_deepest()
+    least = math.inf
+    for _ in range(2 * sim.substeps):
+        sim.substep()
+        least = min(least, float(sim.contact_distance("ground").min()))  # at the pose that substep started from
+    assert least < 0.0  # the impact did sink the box a little
+    assert abs(float(sim.deepest_contact_distance("ground").min()) - least) <= 1e-7
+    assert float(sim.contact_distance("ground").min()) > least  # already pushed back out at the last substep
+    sim.clear_deepest()
+    sim.step()
+    assert float(sim.deepest_contact_distance("ground").min()) > least

@@ -8,10 +8,12 @@ import pytest
 
 from conftest import DATA
 from warp_regail import load_character
+from warp_regail.projectiles import throw_at
 from warp_regail.rotations import quat_to_matrix
 from warp_regail.simulator import Simulator
 
 G = 9.81
+SPINNING_CUBE_PENETRATION_M = 0.015  # measured 1.2 cm: a cube edge against a limb is not a slot
 
 
 def character_momentum(character, sim) -> np.ndarray:
@@ -158,3 +160,30 @@ def test_a_throw_that_starts_inside_the_character_backs_off(device):
     start = sim.projectile_transform.cpu().numpy()[:, 0, :3].astype(np.float64)
     aim = sim.link_transform.cpu().numpy()[:, torso, :3].astype(np.float64)
     assert np.all(np.linalg.norm(start - aim, axis=1) > 0.25)
+
+
+
+def test_spinning_cubes_thrown_at_the_legs_stay_out_of_them(device):
+    """A cube spinning at 40 rad/s brings a corner or a tilting face into a limb away from the limb's
+    closest point within one substep (up to 2 cm at h = 1/240 s): the corner and capsule-end slots must
+    catch it. 32 throws at the shins and thighs of a floating humanoid at max gains, every substep checked."""
+    character = load_character("humanoid")
+    envs = 32
+    sim = Simulator(character, envs, device, contacts=True, gravity=False, projectiles=1)
+    q = np.tile(character.rest_q(), (envs, 1))
+    q[:, 2] += 1.0
+    sim.set_state(q, np.zeros((envs, character.nv)))
+    kp, kd = character.dof_array("stiffness_max"), character.dof_array("damping_max")
+    sim.set_targets(np.zeros((envs, character.num_dofs)), np.tile(kp, (envs, 1)), np.tile(kd, (envs, 1)))
+    rng = np.random.default_rng(3)
+    legs = [i for i, link in enumerate(character.links) if "shin" in link.name or "thigh" in link.name]
+    spin = rng.normal(size=(envs, 3))
+    spin *= 40.0 / np.linalg.norm(spin, axis=1, keepdims=True)
+    throw_at(sim, np.array(legs * envs)[:envs], rng.uniform(0.0, 2.0 * np.pi, envs), rng.uniform(-0.3, 0.3, envs), 0.6, 8.0,
+             0.3, 3.0, spin=spin)
+    sim.clear_deepest()
+    for _ in range(15):
+        sim.step()
+    deepest = -float(sim.deepest_contact_distance("projectile").min())
+    print(f"spinning cubes into the legs: deepest {deepest:.4f} m")
+    assert deepest <= SPINNING_CUBE_PENETRATION_M

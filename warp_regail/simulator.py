@@ -163,6 +163,7 @@ class Simulator:
             self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3), zeros((n, slots))
             self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
             self.slot_impulse = zeros((n, slots), wp.vec3)
+            self.slot_deepest = wp.full((n, slots), contact_kernels.FAR, dtype=float, device=self.device)
             flat = terrain or Terrain(TerrainConfig(kind="flat", size_m=1.0, cell_m=0.5), n, self.device)
             self._heightfield = (int(terrain is not None), flat.heights, flat.cell, flat.offsets)
         if fixed_gains:
@@ -316,11 +317,14 @@ class Simulator:
                             [s.qd, self.projectile_velocity_array, self.free_velocity, sl.body_a, sl.body_b, self.slot_point_a,
                              self.slot_point_b, self.slot_normal, self.slot_distance, m.link_parent, m.link_dof_start,
                              m.link_dof_count, s.link_transform, s.joint_anchor_world, s.dof_axis_world,
-                             self.projectile_transform_array, self.contact_margin, reach, self.timestep, self.contact_time_constant,
+                             self.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, self.gravity,
+                             self.contact_margin, reach, self.timestep, self.contact_time_constant,
                              CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, self.num_limit_rows, self.slot_impulse],
                             [self.contact_slot, self.contact_count, self.row_jacobian, self.row_active, self.row_reference_velocity,
                              self.row_impedance, self.row_impulse])
-        return self._record_collision() + [rows]
+        # Every substep's distances enter the running minimum: a control step's last pose alone misses most.
+        deepest = self._launch(contact_kernels.track_deepest, self.slot_distance.shape, [self.slot_distance], [self.slot_deepest])
+        return self._record_collision() + [deepest, rows]
 
     def _record_velocities(self) -> list:
         m, s = self.model, self.state
@@ -479,11 +483,23 @@ class Simulator:
     def contact_distance(self, kind: str = "ground") -> torch.Tensor:
         """(num_envs, slots) signed distances (m, negative = penetration) of one kind of collision slot
         ("ground", "self" or "projectile") at the poses the last substep started from."""
+        self._check_kind(kind)
+        return self._view("slot_distance", self.slot_distance)[:, self.slots.ranges[kind]]
+
+    def deepest_contact_distance(self, kind: str = "ground") -> torch.Tensor:
+        """(num_envs, slots) the least signed distance (m) each slot of one kind reached at the start of any
+        substep since `clear_deepest` (or since construction)."""
+        self._check_kind(kind)
+        return self._view("slot_deepest", self.slot_deepest)[:, self.slots.ranges[kind]]
+
+    def clear_deepest(self):
+        self.slot_deepest.fill_(contact_kernels.FAR)
+
+    def _check_kind(self, kind: str):
         if not self.contacts:
-            raise ValueError("contact_distance needs a simulator with contacts=True")
+            raise ValueError("contact distances need a simulator with contacts=True")
         if kind not in self.slots.ranges:
             raise ValueError(f"unknown slot kind {kind!r}; expected one of {sorted(self.slots.ranges)}")
-        return self._view("slot_distance", self.slot_distance)[:, self.slots.ranges[kind]]
 
     # -- validation (numpy, float64; these launch outside the recorded step)
     def mass_matrix(self) -> np.ndarray:

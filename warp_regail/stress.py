@@ -36,7 +36,10 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
                     projectiles=int(projectiles), pgs_iterations=pgs_iterations)
     rng = np.random.default_rng(seed)
     rest = np.tile(character.rest_q(), (envs, 1))
-    rest[:, 2] += field.surface(np.zeros((envs, 3)))[0] + 0.02
+    rest[:, 2] += field.surface(np.zeros((envs, 3)))[0]
+    sim.set_state(rest, np.zeros((envs, character.nv)))
+    sim.collide()  # on a hill one foot is below the height under the root: start every slot 2 cm clear
+    rest[:, 2] += 0.02 - sim.contact_distance("ground").min(dim=1).values.cpu().numpy()
     sim.set_state(rest, np.zeros((envs, character.nv)))
     start_q = torch.tensor(rest, dtype=torch.float32, device=sim.q.device)
     lower, upper = character.dof_array("lower"), character.dof_array("upper")
@@ -65,7 +68,8 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
             sim.projectile_active[bad] = 0
             sim.reset_envs(bad.to(torch.int32))
         good = (~bad).cpu().numpy()
-        distances = sim.slot_distance.numpy()[good]  # one host copy per step, split by slot kind
+        distances = sim.slot_deepest.numpy()[good]  # every substep's deepest, one host copy per step, split by slot kind
+        sim.clear_deepest()
         for kind, slots in sim.slots.ranges.items():
             distance = distances[:, slots]
             deepest[kind] = max(deepest[kind], float(-distance.min()) if distance.size else 0.0)
