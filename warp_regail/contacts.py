@@ -29,12 +29,10 @@ def shape_segments(shape: Shape):
     return [(c, c, 0.0) for c in shape.pos + (BOX_CORNERS * shape.size) @ rotation.T]
 
 
-def capsule_and_ends(shape: Shape):
-    """shape_segments, plus each capsule's two ends as zero-length segments (spheres)."""
-    segments = []
-    for start, end, radius in shape_segments(shape):
-        segments += [(start, end, radius)] + ([] if np.allclose(start, end) else [(start, start, radius), (end, end, radius)])
-    return segments
+def segments_and_points(shape: Shape):
+    """shape_segments, plus each capsule's ends and middle as zero-length segments (spheres)."""
+    points = [(point, point, radius) for point, radius in ground_points(shape)] if shape.kind == "capsule" else []
+    return shape_segments(shape) + points
 
 
 def ground_points(shape: Shape):
@@ -125,11 +123,11 @@ class ContactSlots:
                         pairs += _pairs(first, second)
         # Per cube: its corners on the terrain, every link segment against it, its corners against every shape.
         # A segment's one deepest point misses what a spinning cube (tens of rad/s after a hit) brings in within
-        # a step elsewhere along it: a corner sweeping into its middle, or a face tilting into its other end,
-        # hence the corner slots and each capsule's two ends as spheres.
+        # a step elsewhere along it: a corner or an edge sweeping into its middle, a face tilting into its other
+        # end; hence the corner slots and each capsule's ends and middle as spheres.
         entries = [(kernels.PROJECTILE_CORNER_GROUND, 0, corner, *_NO_SEGMENT, *_NO_SHAPE) for corner in BOX_CORNERS]
         entries += [(kernels.PROJECTILE_SEGMENT_CUBE, shape.link, np.zeros(3), start, end, radius, *_NO_SHAPE)
-                    for shape in character.shapes for start, end, radius in capsule_and_ends(shape)]
+                    for shape in character.shapes for start, end, radius in segments_and_points(shape)]
         entries += [(kernels.PROJECTILE_CORNER_SHAPE, shape.link, corner, *_NO_SEGMENT, *_shape_entry(shape))
                     for shape in character.shapes for corner in BOX_CORNERS]
         cube = lambda k: character.num_links + k
