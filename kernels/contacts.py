@@ -283,4 +283,6 @@ def track_deepest(
     slot_deepest: wp.array2d(dtype=float),
 ):
     env, slot = wp.tid()
-    slot_deepest[env, slot] = wp.min(slot_deepest[env, slot], slot_distance[env, slot])
+    distance = slot_distance[env, slot]
+    if not (distance >= slot_deepest[env, slot]):  # a NaN distance is kept too (wp.min would drop it)
+        slot_deepest[env, slot] = distance

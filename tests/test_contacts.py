@@ -11,6 +11,7 @@ import warp as wp
 from conftest import DATA, random_state
 from warp_regail import load_character
 from warp_regail.kernels import constraints
+from warp_regail.kernels import contacts as contact_kernels
 from warp_regail.simulator import Simulator
 from warp_regail.terrain import Terrain, TerrainConfig
 
@@ -298,3 +299,12 @@ def test_deepest_distance_holds_the_least_of_every_substep_until_cleared(device)
     sim.clear_deepest()
     sim.step()
     assert float(sim.deepest_contact_distance("ground").min()) > least
+
+
+def test_deepest_distance_keeps_a_nan(device):
+    """A slot whose distance went NaN must show in the tracker (a minimum that skips NaN would hide it)."""
+    deepest = wp.array(np.array([[0.5, 0.5, -0.1]], np.float32), dtype=float, device=device)
+    distance = wp.array(np.array([[np.nan, 0.2, 0.3]], np.float32), dtype=float, device=device)
+    wp.launch(contact_kernels.track_deepest, dim=(1, 3), inputs=[distance], outputs=[deepest], device=device)
+    result = deepest.numpy()[0]
+    assert np.isnan(result[0]) and result[1] == np.float32(0.2) and result[2] == np.float32(-0.1)

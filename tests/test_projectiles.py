@@ -13,7 +13,7 @@ from warp_regail.rotations import quat_to_matrix
 from warp_regail.simulator import Simulator
 
 G = 9.81
-SPINNING_CUBE_PENETRATION_M = 0.015  # measured 1.2 cm: a cube edge against a limb is not a slot
+SPINNING_CUBE_PENETRATION_M = 0.015  # measured 1.18 cm: a cube edge against a limb is not a slot
 
 
 def character_momentum(character, sim) -> np.ndarray:
@@ -164,9 +164,10 @@ def test_a_throw_that_starts_inside_the_character_backs_off(device):
 
 
 def test_spinning_cubes_thrown_at_the_legs_stay_out_of_them(device):
-    """A cube spinning at 40 rad/s brings a corner or a tilting face into a limb away from the limb's
-    closest point within one substep (up to 2 cm at h = 1/240 s): the corner and capsule-end slots must
-    catch it. 32 throws at the shins and thighs of a floating humanoid at max gains, every substep checked."""
+    """A cube spinning at 40 rad/s brings a corner, an edge or a tilting face into a limb away from the
+    limb's closest point within one substep. 32 throws at the shins and thighs of a floating humanoid at
+    max gains, every substep checked, bounded at 1.5 cm (this scenario reads 1.2 cm with or without the
+    corner and capsule-point slots; the stress runs are where those slots mattered)."""
     character = load_character("humanoid")
     envs = 32
     sim = Simulator(character, envs, device, contacts=True, gravity=False, projectiles=1)

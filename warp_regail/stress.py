@@ -38,8 +38,11 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
     rest = np.tile(character.rest_q(), (envs, 1))
     rest[:, 2] += field.surface(np.zeros((envs, 3)))[0]
     sim.set_state(rest, np.zeros((envs, character.nv)))
-    sim.collide()  # on a hill one foot is below the height under the root: start every slot 2 cm clear
-    rest[:, 2] += 0.02 - sim.contact_distance("ground").min(dim=1).values.cpu().numpy()
+    sim.collide()  # on a hill one foot is below the height under the root: start the lowest slot 2 cm clear
+    distance = sim.contact_distance("ground").cpu().numpy()
+    lowest = distance.argmin(axis=1)
+    rise = sim.slot_normal.numpy()[np.arange(envs), sim.slots.ranges["ground"].start + lowest, 2]  # distance gained per metre up
+    rest[:, 2] += (0.02 - distance[np.arange(envs), lowest]) / rise
     sim.set_state(rest, np.zeros((envs, character.nv)))
     start_q = torch.tensor(rest, dtype=torch.float32, device=sim.q.device)
     lower, upper = character.dof_array("lower"), character.dof_array("upper")
