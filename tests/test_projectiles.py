@@ -123,7 +123,6 @@ def test_projectile_input_errors():
 
 
 def test_throws_start_above_the_terrain_on_a_path_through_the_link(device):
-    from warp_regail.projectiles import throw_at
     from warp_regail.terrain import Terrain, TerrainConfig
 
     character = load_character("humanoid")
@@ -146,8 +145,6 @@ def test_throws_start_above_the_terrain_on_a_path_through_the_link(device):
 
 
 def test_a_throw_that_starts_inside_the_character_backs_off(device):
-    from warp_regail.projectiles import throw_at
-
     character = load_character("humanoid")
     sim = Simulator(character, 2, device, contacts=True, gravity=False, projectiles=1)
     q = np.tile(character.rest_q(), (2, 1))
@@ -160,7 +157,6 @@ def test_a_throw_that_starts_inside_the_character_backs_off(device):
     start = sim.projectile_transform.cpu().numpy()[:, 0, :3].astype(np.float64)
     aim = sim.link_transform.cpu().numpy()[:, torso, :3].astype(np.float64)
     assert np.all(np.linalg.norm(start - aim, axis=1) > 0.25)
-
 
 
 def test_spinning_cubes_thrown_at_the_legs_stay_out_of_them(device):
