@@ -43,7 +43,8 @@ def read_joint_map(path):
 
 
 def command_clip(args) -> dict:
-    from warp_regail import load_character, motion
+    from warp_regail import load_character
+    from warp_regail.assets import motion
 
     character = load_character(args.character)
     path = args.clip
@@ -59,8 +60,9 @@ def command_clip(args) -> dict:
 
 
 def command_export(args) -> dict:
-    from warp_regail import load_character, motion
-    from warp_regail.usd import export_clip
+    from warp_regail import load_character
+    from warp_regail.assets import motion
+    from warp_regail.io.usd import export_clip
 
     character = load_character(args.character)
     path = args.clip or motion.bundled_clip_path(character)
@@ -89,7 +91,7 @@ def command_train(args) -> dict:
     import torch
 
     from warp_regail.config import load_config
-    from warp_regail.learn.runner import CHECKPOINT, Runner
+    from warp_regail.runner import CHECKPOINT, Runner
 
     if args.resume:
         run_dir = args.resume
@@ -116,7 +118,7 @@ def command_train(args) -> dict:
     report = {"run_dir": run_dir, "iterations": runner.iteration, "samples": runner.samples,
               "checkpoint": os.path.join(run_dir, CHECKPOINT), "interrupted": stop["now"]}
     if not stop["now"] and not args.no_usd:
-        from warp_regail.play import play
+        from warp_regail.tools.play import play
 
         goals = os.path.join(CONFIG_DIR, "goals_demo.json")
         report["usd"] = play(run_dir, goals, 10.0, os.path.join(run_dir, "rollout.usd"))["out"]
@@ -132,7 +134,7 @@ def progress_line(runner, statistics: dict, max_samples: int):
 
 
 def command_play(args) -> dict:
-    from warp_regail.play import play
+    from warp_regail.tools.play import play
 
     if args.seconds <= 0:
         raise _input_error(f"--seconds must be positive, got {args.seconds}")
@@ -140,13 +142,13 @@ def command_play(args) -> dict:
 
 
 def command_eval(args) -> dict:
-    from warp_regail.play import evaluate
+    from warp_regail.tools.play import evaluate
 
     return evaluate(args.run_dir, args.envs, args.seconds)
 
 
 def command_stress(args) -> dict:
-    from warp_regail.stress import stress
+    from warp_regail.tools.stress import stress
 
     if args.envs < 1 or args.steps < 1:
         raise _input_error(f"--envs and --steps must be positive, got {args.envs} and {args.steps}")
@@ -159,7 +161,7 @@ def command_stress(args) -> dict:
 
 
 def command_validate(args) -> dict:
-    from warp_regail.validate import validate
+    from warp_regail.tools.validate import validate
 
     if args.states < 1:
         raise _input_error(f"--states must be at least 1, got {args.states}")
@@ -167,7 +169,7 @@ def command_validate(args) -> dict:
 
 
 def command_bench(args) -> dict:
-    from bench.physics import bench_physics
+    from warp_regail.tools.bench import bench_physics
 
     if any(n < 1 for n in args.envs):
         raise _input_error(f"--envs must be positive, got {args.envs}")

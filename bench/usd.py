@@ -15,9 +15,9 @@ import numpy as np
 import warp as wp
 
 from warp_regail import load_character
-from warp_regail.kinematics import forward_kinematics
-from warp_regail.model import Model, State
-from warp_regail.usd import Recorder
+from warp_regail.sim.kinematics import forward_kinematics
+from warp_regail.sim.model import Model, State
+from warp_regail.io.usd import Recorder
 
 
 def chain_mjcf(num_links: int) -> str:

@@ -43,9 +43,9 @@ import sys
 import numpy as np
 
 from warp_regail import load_character
-from warp_regail.kinematics import evaluate
-from warp_regail.motion import (Clip, foot_contact_points, joint_layout, load_clip, matrix_to_quat, matrix_from_euler,
-                                quat_to_matrix, rest_pose, save_clip, summary)
+from warp_regail.assets.kinematics import evaluate, rest_pose
+from warp_regail.assets.motion import Clip, foot_contact_points, joint_layout, load_clip, save_clip, summary
+from warp_regail.assets.rotations import matrix_from_euler, matrix_to_quat, quat_to_matrix
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -98,7 +98,7 @@ def plant(character, root_matrix, angles):
     and put it on z = 0 (characters/author_clips.py docstring)."""
     count = len(angles)
     q = np.concatenate([np.zeros((count, 3)), matrix_to_quat(root_matrix), angles], axis=1)
-    poses = evaluate(character, q, device="cpu")
+    poses = evaluate(character, q)
     heights, points, _ = foot_contact_points(character, poses)
     stance = np.argmin(heights, axis=1)
     steps = np.zeros((count, 3))

@@ -30,15 +30,15 @@ def device(request):
 
 def random_state(character, rng, count):
     """Random non-zero states: angles inside the limits, random root pose and velocities."""
-    from warp_regail.validate import random_states
+    from warp_regail.tools.validate import random_states
 
     return random_states(character, rng, count)
 
 
 def kinematic_state(character, q, qd, device):
     """Model and State of len(q) envs at (q, qd), with poses and velocities evaluated."""
-    from warp_regail.kinematics import forward_kinematics, link_velocities
-    from warp_regail.model import Model, State
+    from warp_regail.sim.kinematics import forward_kinematics, link_velocities
+    from warp_regail.sim.model import Model, State
 
     model = Model.from_character(character, len(q), device)
     state = State.zeros(model)

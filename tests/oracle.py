@@ -3,7 +3,7 @@
 import mujoco
 import numpy as np
 
-from warp_regail.rotations import rotation_angle
+from warp_regail.assets.rotations import rotation_angle
 
 
 class MujocoOracle:

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import CHARACTERS
 from warp_regail import CharacterError, load_character
-from warp_regail.rotations import quat_to_matrix
+from warp_regail.assets.rotations import quat_to_matrix
 
 MINIMAL = """<mujoco model="tiny">
   <default><joint armature="0.01"/><geom type="capsule" density="1000"/></default>

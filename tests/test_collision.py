@@ -6,9 +6,9 @@ import warp as wp
 
 from conftest import CHARACTERS, kinematic_state, random_state
 from warp_regail import load_character
-from warp_regail.contacts import ContactSlots
+from warp_regail.sim.contacts import ContactSlots
 from warp_regail.kernels import contacts as kernels
-from warp_regail.terrain import Terrain, TerrainConfig
+from warp_regail.sim.terrain import Terrain, TerrainConfig
 
 
 def random_rotation(rng):

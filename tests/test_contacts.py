@@ -12,8 +12,8 @@ from conftest import DATA, random_state
 from warp_regail import load_character
 from warp_regail.kernels import constraints
 from warp_regail.kernels import contacts as contact_kernels
-from warp_regail.simulator import Simulator
-from warp_regail.terrain import Terrain, TerrainConfig
+from warp_regail.sim.simulator import Simulator
+from warp_regail.sim.terrain import Terrain, TerrainConfig
 
 BOX = os.path.join(DATA, "box.xml")
 G = 9.81
@@ -159,7 +159,7 @@ def leg_overlap(character, sim):
     """Deepest interpenetration (m) between the leg links at the simulator's current poses."""
     import warp as wp
 
-    from warp_regail.contacts import ContactSlots
+    from warp_regail.sim.contacts import ContactSlots
     from warp_regail.kernels import contacts as kernels
 
     slots = ContactSlots.from_character(character, sim.device, self_collision=True)

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import CHARACTERS, random_state
 from warp_regail import load_character
-from warp_regail.simulator import Simulator
+from warp_regail.sim.simulator import Simulator
 
 STATES = 6
 

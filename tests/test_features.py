@@ -6,8 +6,8 @@ import pytest
 from conftest import CHARACTERS, kinematic_state, random_state
 from oracle import MujocoOracle
 from warp_regail import load_character
-from warp_regail.features import Features, ObservationConfig
-from warp_regail.model import Model
+from warp_regail.task.features import Features, ObservationConfig
+from warp_regail.sim.model import Model
 
 NUM = 8
 
@@ -202,7 +202,7 @@ LEGS = ("right_thigh", "right_shin", "right_foot", "left_thigh", "left_shin", "l
 def leg_velocity_distance(character, forward, backward, config):
     """Mean distance from each backward frame to the nearest forward frame, in leg-velocity features
     standardised per column as the discriminator's normaliser does."""
-    from warp_regail.features import expert_observations
+    from warp_regail.task.features import expert_observations
 
     f = expert_observations(character, *forward, config, "cpu").cpu().numpy()
     b = expert_observations(character, *backward, config, "cpu").cpu().numpy()
@@ -216,7 +216,7 @@ def leg_velocity_distance(character, forward, backward, config):
 def test_relative_velocity_makes_backward_walking_resemble_forward_walking():
     """§4.2: the clip played backward (root turned 180°) is much closer to the forward clip in
     relative leg velocities than in root-frame (AMP-style) leg velocities."""
-    from warp_regail.motion import bundled_clip_path, load_clip
+    from warp_regail.assets.motion import bundled_clip_path, load_clip
 
     character = load_character("humanoid")
     clip = load_clip(bundled_clip_path(character), character)
@@ -231,9 +231,9 @@ def test_relative_velocity_makes_backward_walking_resemble_forward_walking():
 
 @pytest.mark.parametrize("name", ["humanoid", "quadruped"])
 def test_simulated_character_at_a_clip_frame_gives_that_frames_expert_features(name, device):
-    from warp_regail.features import expert_observations
-    from warp_regail.motion import bundled_clip_path, load_clip
-    from warp_regail.simulator import Simulator
+    from warp_regail.task.features import expert_observations
+    from warp_regail.assets.motion import bundled_clip_path, load_clip
+    from warp_regail.sim.simulator import Simulator
 
     character = load_character(name)
     clip = load_clip(bundled_clip_path(character), character)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from warp_regail.features import Goals
-from warp_regail.tasks import GoalRanges, GoalSchedule
+from warp_regail.task.features import Goals
+from warp_regail.task.goals import GoalRanges, GoalSchedule
 
 N = 20000
 KS_CRITICAL = 1.63 / np.sqrt(N)  # Kolmogorov-Smirnov, 1% level

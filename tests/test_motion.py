@@ -10,7 +10,13 @@ from conftest import DATA, shared_data
 from oracle import quat_distance
 import oracle as reference  # MuJoCo's scalar quaternion helpers
 from warp_regail import load_character
-from warp_regail import motion
+from warp_regail.assets import motion, rotations
+from warp_regail.sim.kinematics import evaluate
+
+
+def kernel_playback(clip, character, device):
+    """The clip's frames through the device's FK and velocity kernels (motion.playback runs numpy)."""
+    return evaluate(character, clip.q(), clip.qd(), device=device)
 
 CLIPS = {name: motion.bundled_clip_path(load_character(name)) for name in ("humanoid", "quadruped")}
 TPOSE_BVH = os.path.join(DATA, "tpose_mixed_orders.bvh")
@@ -51,7 +57,7 @@ def test_euler_decomposition_inverts_every_order_of_three_orthogonal_axes():
             for _ in range(5):
                 angles = rng.uniform(-2.5, 2.5, 3)
                 angles[1] = rng.uniform(-1.4, 1.4)  # the middle angle's principal range
-                decomposed = motion.euler_from_matrix(reference_matrix(axes, angles), axes)
+                decomposed = rotations.euler_from_matrix(reference_matrix(axes, angles), axes)
                 assert np.abs(decomposed - angles).max() < 1e-9, (axes, angles, decomposed)
 
 
@@ -59,12 +65,12 @@ def test_euler_decomposition_of_a_tilted_frame_and_a_single_axis():
     rng = np.random.default_rng(1)
     frame = reference.quat_to_matrix(reference.quat_from_axis_angle([1.0, 2.0, -0.5], 0.7))
     angles = np.array([0.4, -1.1, 2.0])
-    assert np.allclose(motion.euler_from_matrix(reference_matrix(frame.T, angles), frame.T), angles, atol=1e-9)
+    assert np.allclose(rotations.euler_from_matrix(reference_matrix(frame.T, angles), frame.T), angles, atol=1e-9)
     axis = np.array([0.0, 0.6, 0.8])
     for angle in rng.uniform(-3.0, 3.0, 5):
-        assert motion.euler_from_matrix(reference_matrix([axis], [angle]), axis[None])[0] == pytest.approx(angle, abs=1e-9)
+        assert rotations.euler_from_matrix(reference_matrix([axis], [angle]), axis[None])[0] == pytest.approx(angle, abs=1e-9)
     with pytest.raises(ValueError, match="orthogonal"):
-        motion.euler_from_matrix(np.eye(3), np.array([[1.0, 0, 0], [1.0, 1.0, 0], [0, 0, 1.0]]))
+        rotations.euler_from_matrix(np.eye(3), np.array([[1.0, 0, 0], [1.0, 1.0, 0], [0, 0, 1.0]]))
 
 
 # --- our format ---------------------------------------------------------------------------------------
@@ -164,8 +170,8 @@ def _finite_difference_velocities(clip, poses):
     before[0] -= clip.loop_offset
     after[-1] += clip.loop_offset
     linear = (after - before) * clip.fps / 2
-    turn = motion.quat_multiply(np.roll(quat, -1, axis=0), motion.quat_conjugate(np.roll(quat, 1, axis=0)))
-    angular = motion.quat_log(turn) * clip.fps / 2
+    turn = rotations.quat_multiply(np.roll(quat, -1, axis=0), rotations.quat_conjugate(np.roll(quat, 1, axis=0)))
+    angular = rotations.quat_log(turn) * clip.fps / 2
     keep = slice(None) if clip.loop else slice(1, -1)
     return linear[keep], angular[keep], keep
 
@@ -183,7 +189,7 @@ def test_kernel_velocities_match_finite_differences_of_a_fast_synthetic_clip(hum
     angles = (lower + upper) / 2 + 0.4 * (upper - lower) * np.sin(4 * t[:, None] + phase)
     root = np.stack([1.3 * t, 0.2 * np.sin(5 * t), 1.0 + 0.1 * np.cos(7 * t)], -1)
     clip = motion.Clip("humanoid", motion.joint_layout(humanoid), fps, False, root, quat, angles)
-    poses = motion.playback(clip, humanoid, device)
+    poses = kernel_playback(clip, humanoid, device)
     linear, angular, keep = _finite_difference_velocities(clip, poses)
     assert np.abs(poses["link_linear_velocity"][keep] - linear).max() < 2e-3
     assert np.abs(poses["link_angular_velocity"][keep] - angular).max() < 2e-3
@@ -195,8 +201,8 @@ def test_kernel_velocities_match_finite_differences_over_the_clips(name, humanoi
         character, clip = humanoid, motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid)
     else:
         character = {"humanoid": humanoid, "quadruped": quadruped}[name]
-        clip = motion.load_clip(CLIPS[name], character, device=device)
-    poses = motion.playback(clip, character, device)
+        clip = motion.load_clip(CLIPS[name], character)
+    poses = kernel_playback(clip, character, device)
     linear, angular, keep = _finite_difference_velocities(clip, poses)
     # Two second-order differences of the same samples agree to O(dt²), a few % at 30-60 fps, except
     # next to DeepMimic's pose jumps (frames 18 -> 19 and the wrap 37 -> 0, data README).
@@ -210,8 +216,8 @@ def test_kernel_velocities_match_finite_differences_over_the_clips(name, humanoi
 # --- validation ---------------------------------------------------------------------------------------
 
 
-def test_humanoid_clip_is_a_valid_straight_walk(humanoid, device):
-    clip = motion.load_clip(CLIPS["humanoid"], humanoid, device=device)  # strict: raises if a check fails
+def test_humanoid_clip_is_a_valid_straight_walk(humanoid):
+    clip = motion.load_clip(CLIPS["humanoid"], humanoid)  # strict: raises if a check fails
     report = clip.report
     assert report.ok, [c.message for c in report.failures()]
     assert 1.2 <= report.mean_root_speed_m_s <= 1.4
@@ -223,14 +229,14 @@ def test_humanoid_clip_is_a_valid_straight_walk(humanoid, device):
 
 
 def test_quadruped_clip_is_a_lateral_sequence_walk(quadruped, device):
-    clip = motion.load_clip(CLIPS["quadruped"], quadruped, device=device)
+    clip = motion.load_clip(CLIPS["quadruped"], quadruped)
     report = clip.report
     assert report.ok, [c.message for c in report.failures()]
     assert 0.9 <= report.mean_root_speed_m_s <= 1.1
     sequence = [name.replace("_paw", "") for name in report.touchdown_order]
     start = sequence.index("hind_left")
     assert sequence[start:] + sequence[:start] == ["hind_left", "front_left", "hind_right", "front_right"]
-    heights, _, _ = motion.foot_contact_points(quadruped, motion.playback(clip, quadruped, device))
+    heights, _, _ = motion.foot_contact_points(quadruped, kernel_playback(clip, quadruped, device))
     duty = (heights < 0.001).mean(axis=0)  # paws touch the ground
     assert np.all((duty >= 0.6) & (duty <= 0.7)), duty
 
@@ -330,12 +336,12 @@ DEEPMIMIC_LINKS = {"root": "pelvis", "chest": "torso", "neck": "head", **{f"{s}_
 
 
 def test_deepmimic_walk_imports_with_alternating_stance(humanoid, device):
-    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid, device=device)
+    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid)
     checks = {c.name: c for c in clip.report.checks}
     assert checks["alternation"].ok and checks["stance:right_foot"].ok and checks["stance:left_foot"].ok
     assert checks["limits"].ok
     # One stride, right stance then left stance (notes §1.1: right frames 0-15, left 18-34).
-    heights, _, _ = motion.foot_contact_points(humanoid, motion.playback(clip, humanoid, device))
+    heights, _, _ = motion.foot_contact_points(humanoid, kernel_playback(clip, humanoid, device))
     assert heights[8, 0] < 0.02 < heights[8, 1] and heights[27, 1] < 0.02 < heights[27, 0]
     # 0.98 m/s in DeepMimic's units, scaled by the leg-length ratio (ours 0.8818 m, DeepMimic 0.8314 m).
     ratio = (0.431658 + 0.450163) / (0.421546 + 0.40987)
@@ -354,10 +360,10 @@ def test_deepmimic_link_orientations_match_the_source_skeleton(humanoid):
     rotation, position = deepmimic_forward_kinematics(frames)
     clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid)
     assert not any("clamped" in note for note in clip.notes)
-    poses = motion.playback(clip, humanoid, "cpu")
+    poses = motion.playback(clip, humanoid)
     for dm, link in DEEPMIMIC_LINKS.items():
         index = humanoid.link_index(link)
-        theirs = motion.matrix_to_quat(rotation[dm])
+        theirs = rotations.matrix_to_quat(rotation[dm])
         assert quat_distance(poses["link_quat"][:, index], theirs).max() < 1e-4, link
     for parent, child in (("right_hip", "right_knee"), ("left_knee", "left_ankle"), ("chest", "neck"),
                           ("right_shoulder", "right_elbow"), ("left_elbow", "left_wrist")):
@@ -412,7 +418,7 @@ def test_bvh_import_points_every_bone_like_the_file(humanoid):
     bvh, rotation, position = bvh_forward_kinematics(TPOSE_BVH)
     clip = motion.load_bvh(TPOSE_BVH, humanoid, TPOSE_MAP)
     assert not any("clamped" in note for note in clip.notes)
-    poses = motion.playback(clip, humanoid, "cpu")
+    poses = motion.playback(clip, humanoid)
     link = {name: humanoid.joints[humanoid.joint_index(ours)].link for name, ours in TPOSE_MAP.items()}
     link[bvh.names[0]] = 0
     bones = [("LeftUpLeg", "LeftLeg"), ("RightLeg", "RightFoot"), ("LeftArm", "LeftForeArm"), ("RightArm", "RightForeArm"),
@@ -423,7 +429,7 @@ def test_bvh_import_points_every_bone_like_the_file(humanoid):
         cosine = np.sum(ours * theirs, 1) / np.linalg.norm(ours, axis=1) / np.linalg.norm(theirs, axis=1)
         assert np.degrees(np.arccos(np.clip(cosine, -1, 1))).max() < 0.05, (parent, child)
     for name in ("Hips", "LeftFoot", "RightFoot", "LeftLeg"):  # legs stand as ours at rest: whole frames agree
-        theirs = motion.matrix_to_quat(rotation[bvh.names.index(name)])
+        theirs = rotations.matrix_to_quat(rotation[bvh.names.index(name)])
         assert quat_distance(poses["link_quat"][:, link[name]], theirs).max() < 1e-4, name
     assert np.abs(clip.root_pos - position[0]).max() < 1e-9
 

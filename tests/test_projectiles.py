@@ -8,9 +8,9 @@ import pytest
 
 from conftest import DATA
 from warp_regail import load_character
-from warp_regail.projectiles import throw_at
-from warp_regail.rotations import quat_to_matrix
-from warp_regail.simulator import Simulator
+from warp_regail.sim.projectiles import throw_at
+from warp_regail.assets.rotations import quat_to_matrix
+from warp_regail.sim.simulator import Simulator
 
 G = 9.81
 SPINNING_CUBE_PENETRATION_M = 0.015  # measured 1.18 cm: a cube edge against a limb is not a slot
@@ -123,7 +123,7 @@ def test_projectile_input_errors():
 
 
 def test_throws_start_above_the_terrain_on_a_path_through_the_link(device):
-    from warp_regail.terrain import Terrain, TerrainConfig
+    from warp_regail.sim.terrain import Terrain, TerrainConfig
 
     character = load_character("humanoid")
     envs = 16

@@ -8,7 +8,7 @@ import torch
 
 from conftest import CHARACTERS, random_state
 from warp_regail import load_character
-from warp_regail.simulator import JOINT_LIMIT_TOLERANCE, Simulator
+from warp_regail.sim.simulator import JOINT_LIMIT_TOLERANCE, Simulator
 
 OURS = CHARACTERS[:2]  # the bundled humanoid and quadruped: every DOF has a servo
 

@@ -5,8 +5,8 @@ import pytest
 
 from conftest import CHARACTERS, kinematic_state, random_state
 from warp_regail import load_character
-from warp_regail.features import Features
-from warp_regail.terrain import Terrain, TerrainConfig
+from warp_regail.task.features import Features
+from warp_regail.sim.terrain import Terrain, TerrainConfig
 
 
 def sample(terrain, points):

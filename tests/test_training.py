@@ -13,7 +13,7 @@ import torch
 
 from test_cli import ROOT, train
 from warp_regail.config import load_config
-from warp_regail.learn.runner import CHECKPOINT, Runner
+from warp_regail.runner import CHECKPOINT, Runner
 
 SMALL = ["env.num_envs=4", "train.rollout_steps=8", "train.checkpoint_every=1", "ppo.num_minibatches=2", "ppo.epochs=2",
          "networks.policy_hidden=[64,64]", "networks.critic_hidden=[64,64]", "networks.discriminator_hidden=[64,64]",
@@ -102,7 +102,7 @@ def test_ppo_learns_to_hold_a_joint_on_our_simulator():
     from conftest import DATA
     from warp_regail import load_character
     from warp_regail.learn import ActorCritic, PPO, RolloutStorage
-    from warp_regail.simulator import Simulator
+    from warp_regail.sim.simulator import Simulator
 
     torch.manual_seed(0)
     character = load_character(os.path.join(DATA, "thirdparty_humanoid.xml"))

@@ -12,11 +12,11 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdValidation
 
 from conftest import CHARACTERS, HERE
 from warp_regail import InputError, load_character
-from warp_regail.rotations import quat_to_matrix
-from warp_regail.kinematics import evaluate, forward_kinematics
-from warp_regail.model import Model, State
-from warp_regail.terrain import Terrain, TerrainConfig
-from warp_regail.usd import Recorder, export_clip, heightfield_mesh
+from warp_regail.assets.rotations import quat_to_matrix
+from warp_regail.sim.kinematics import evaluate, forward_kinematics
+from warp_regail.sim.model import Model, State
+from warp_regail.sim.terrain import Terrain, TerrainConfig
+from warp_regail.io.usd import Recorder, export_clip, heightfield_mesh
 
 FPS = 50.0  # not USD's fallback of 24, so an unauthored rate cannot pass
 THIRD_PARTY = CHARACTERS[2]

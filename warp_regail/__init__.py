@@ -9,7 +9,21 @@ _checkout = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
 if not _os.path.isdir(_os.path.join(__path__[0], "kernels")) and _os.path.isdir(_os.path.join(_checkout, "kernels")):
     __path__.append(_checkout)
 
-from .character import Character, load_character
+from .assets.character import Character
+from .assets.reader import load_character
 from .errors import CharacterError, InputError
 
-__all__ = ["Character", "CharacterError", "InputError", "load_character"]
+__all__ = ["Character", "CharacterError", "Env", "InputError", "Simulator", "load_character"]
+
+
+def __getattr__(name: str):
+    # The device parts load on first use: reading a character or clip needs no kernels.
+    if name == "Simulator":
+        from .sim.simulator import Simulator
+
+        return Simulator
+    if name == "Env":
+        from .task.env import Env
+
+        return Env
+    raise AttributeError(f"module 'warp_regail' has no attribute {name!r}")

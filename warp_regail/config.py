@@ -16,13 +16,13 @@ from dataclasses import dataclass
 import yaml
 
 from .errors import InputError
-from .features import ObservationConfig
+from .task.features import ObservationConfig
 from .learn.gail import GAILConfig
 from .learn.networks import NetworkConfig
 from .learn.normalizer import NormalizerConfig
 from .learn.ppo import PPOConfig
-from .tasks import GoalRanges
-from .terrain import TerrainConfig
+from .task.goals import GoalRanges
+from .sim.terrain import TerrainConfig
 
 
 @dataclass

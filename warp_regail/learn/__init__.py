@@ -1,4 +1,6 @@
-"""PPO + GAIL learner in torch: networks, normalisers, rollout storage, updates, checkpoints.
+"""PPO + GAIL learner in torch: networks, normalisers, rollout storage, updates, checkpoints. It sees
+torch tensors only and may import `warp_regail.errors` and itself: no kernels, sim/, assets/ or task/,
+so that it serves any env with the same tensor interface (warp_regail/runner.py wires it to ours).
 
 A runner's iteration, with `env` returning torch dicts on the simulation device:
     act = actor_critic.act(observations)                      # normalises, samples, values

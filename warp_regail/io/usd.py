@@ -31,9 +31,9 @@ import numpy as np
 import warp as wp
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdPhysics, UsdShade, Vt
 
-from .character import Character
-from .errors import InputError
-from .kinematics import evaluate
+from ..assets.character import Character
+from ..errors import InputError
+from ..assets.kinematics import evaluate
 
 EXTENSIONS = (".usd", ".usdc", ".usda")
 MAX_NAME = 63  # Blender truncates longer object names, which would make them collide
@@ -179,7 +179,7 @@ def export_clip(character: Character, q_frames: np.ndarray, fps: float, path: st
                          f"'{character.name}'")
     if len(q) == 0:
         raise InputError(f"nothing to write to {path}: the clip has no frames")
-    poses = evaluate(character, q, device="cpu")
+    poses = evaluate(character, q)
     transforms = np.concatenate([poses["link_pos"], poses["link_quat"][..., [1, 2, 3, 0]]], axis=-1)
     frames = wp.array(transforms.astype(np.float32), dtype=wp.transform, device="cpu")
     recorder = Recorder(character, len(q), fps)

@@ -15,13 +15,13 @@ import numpy as np
 import torch
 import warp as wp
 
-from .character import Character
+from ..assets.character import Character
 from .features import Features, ObservationConfig, expert_observations
-from .kernels import control as control_kernels
-from .motion import Clip
-from .simulator import Simulator
-from .tasks import GoalRanges, GoalSchedule
-from .terrain import Terrain, TerrainConfig
+from ..kernels import control as control_kernels
+from ..assets.motion import Clip
+from ..sim.simulator import Simulator
+from .goals import GoalRanges, GoalSchedule
+from ..sim.terrain import Terrain, TerrainConfig
 
 REWARD_OF_GOAL = {"velocity": 0, "facing": 1, "gaze": 2, "hand": 3}  # columns of Features.rewards
 

@@ -12,13 +12,13 @@ import torch
 import warp as wp
 import yaml
 
-from .config import load_config
-from .errors import InputError
-from .learn.checkpoint import load_checkpoint
-from .learn.networks import ActorCritic
-from .learn.runner import CHECKPOINT, make_env
-from .projectiles import throw_at
-from .usd import Recorder
+from ..config import load_config
+from ..errors import InputError
+from ..learn.checkpoint import load_checkpoint
+from ..learn.networks import ActorCritic
+from ..runner import CHECKPOINT, make_env
+from ..sim.projectiles import throw_at
+from ..io.usd import Recorder
 
 GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand", "throw", "pull"}
 # A scripted throw: a cube at a link, from a side relative to the character's facing (0 = from the front).

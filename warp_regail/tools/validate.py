@@ -7,9 +7,10 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .character import Character, load_character
-from .rotations import rotation_angle
-from .simulator import Simulator
+from ..assets.character import Character
+from ..assets.reader import load_character
+from ..assets.rotations import rotation_angle
+from ..sim.simulator import Simulator
 
 TOLERANCES = {
     "link_position_m": 1e-5,  # absolute

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .character import Character
+from ..assets.character import Character
 
 
 def _wxyz_to_xyzw(quat) -> np.ndarray:

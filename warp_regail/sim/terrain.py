@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .kernels import terrain as kernels
+from ..kernels import terrain as kernels
 
 
 @dataclass

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .character import Character
-from .kernels import kinematics as kernels
+from ..assets.character import Character
+from ..kernels import kinematics as kernels
 from .model import Model, State
 
 

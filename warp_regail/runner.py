@@ -11,21 +11,21 @@ import time
 import torch
 import warp as wp
 
-from ..character import load_character
-from ..config import Config, config_dict, save_config
-from ..env import Env, EnvSettings
-from ..motion import bundled_clip_path, load_clip
-from .checkpoint import load_checkpoint, save_checkpoint
-from .gail import GAIL, total_reward
-from .networks import ActorCritic
-from .ppo import PPO
-from .storage import RolloutStorage
+from .assets.reader import load_character
+from .config import Config, config_dict, save_config
+from .task.env import Env, EnvSettings
+from .assets.motion import bundled_clip_path, load_clip
+from .learn.checkpoint import load_checkpoint, save_checkpoint
+from .learn.gail import GAIL, total_reward
+from .learn.networks import ActorCritic
+from .learn.ppo import PPO
+from .learn.storage import RolloutStorage
 
 CHECKPOINT = "checkpoint.pt"
 
 
 def raise_mismatch(name: str):
-    from ..errors import InputError
+    from .errors import InputError
 
     raise InputError(f"checkpoint does not match this run: its environment state has no '{name}'")
 

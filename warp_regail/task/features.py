@@ -11,11 +11,11 @@ import numpy as np
 import torch
 import warp as wp
 
-from .character import Character
-from .kernels import features as kernels
-from .kernels import rewards as reward_kernels
-from .model import Model, State
-from .terrain import Terrain, TerrainConfig
+from ..assets.character import Character
+from ..kernels import features as kernels
+from ..kernels import rewards as reward_kernels
+from ..sim.model import Model, State
+from ..sim.terrain import Terrain, TerrainConfig
 
 LINK_FIELDS = ["tangent.x", "tangent.y", "tangent.z", "normal.x", "normal.y", "normal.z",
                "velocity.x", "velocity.y", "velocity.z", "tangent.up", "normal.up", "velocity.up"]
@@ -196,7 +196,7 @@ class Features:
 def expert_observations(character: Character, q: np.ndarray, qd: np.ndarray, config: ObservationConfig,
                         device: str | None = None) -> torch.Tensor:
     """The discriminator's expert data: the clip's kinematic frames through the same kernels, Δg = 0."""
-    from .kinematics import forward_kinematics, link_velocities
+    from ..sim.kinematics import forward_kinematics, link_velocities
 
     model = Model.from_character(character, len(q), device)
     state = State.zeros(model)
@@ -211,13 +211,13 @@ def expert_observations(character: Character, q: np.ndarray, qd: np.ndarray, con
 
 def standing_height(character: Character) -> float:
     """h_max of eq. 5: the character's height standing upright, in its rest pose (m)."""
-    from .kinematics import evaluate
+    from ..sim.kinematics import evaluate
 
     if character.head < 0 or not character.feet:
         raise ValueError(f"character '{character.name}' needs regail_head and regail_feet custom fields")
     poses = evaluate(character, character.rest_q()[None], device="cpu")
     pos, quat = poses["link_pos"][0], poses["link_quat"][0]
-    from .rotations import quat_to_matrix
+    from ..assets.rotations import quat_to_matrix
 
     top = pos[character.head] + quat_to_matrix(quat[character.head]) @ character.head_top
     return float(top[2] - min(pos[f][2] for f in character.feet))

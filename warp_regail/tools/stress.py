@@ -8,10 +8,10 @@ import numpy as np
 import torch
 import warp as wp
 
-from .character import load_character
-from .projectiles import throw_at
-from .simulator import PGS_ITERATIONS, Simulator
-from .terrain import Terrain, TerrainConfig
+from ..assets.reader import load_character
+from ..sim.projectiles import throw_at
+from ..sim.simulator import PGS_ITERATIONS, Simulator
+from ..sim.terrain import Terrain, TerrainConfig
 
 THROW_INTERVAL = 30  # control steps between throws (1 s at 30 Hz)
 THROW_DISTANCE = 1.5  # m from the aimed-at link

@@ -1,164 +1,16 @@
-"""Characters: an MJCF subset -> links, 3-DOF Euler joints, limits, servo maxima, shapes and masses.
-
-The subset (DESIGN §3): one free root body; per body one joint made of one or three `hinge`s
-(intrinsic Euler angles in file order, all about the body origin or one common anchor); capsule,
-sphere and box geoms; `<inertial>` or mass from geoms and density (MuJoCo's rules); `<default>`
-classes; `<position>` (or `<motor>`) actuators for maximal stiffness, damping and torque limit;
-`<custom>` text/numeric fields naming the ReGAIL links. Anything else is rejected with the file,
-line and element named. The same file loads in MuJoCo, which the tests use as the oracle.
-"""
+"""Reading a character: a bundled name or an MJCF file -> `Character` (the subset in character.py's
+docstring), rejecting anything else with the file, line and element named."""
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from .mjcf import CharacterError, Defaults, Element, parse_xml
-from .rotations import quat_from_axis_angle, quat_from_z_to, quat_to_matrix
-
-CHARACTER_DIR = os.path.join(os.path.dirname(__file__), "characters")
-if not os.path.isdir(CHARACTER_DIR):  # editable install: characters/ sits next to warp_regail/
-    CHARACTER_DIR = os.path.join(os.path.dirname(os.path.dirname(__file__)), "characters")
-
-# Elements that carry nothing for the simulation (rendering, sensors, keyframes): read past them.
-IGNORED = {"visual", "statistic", "size", "asset", "light", "camera", "site", "sensor", "keyframe", "extension"}
-# Attributes per element: those we read, plus those that only affect rendering or MuJoCo's own solver.
-ATTRIBUTES = {
-    "mujoco": {"model"},
-    "compiler": {"angle", "inertiafromgeom", "autolimits", "meshdir", "texturedir", "assetdir", "balanceinertia"},
-    "option": {"timestep", "gravity", "integrator", "iterations", "solver", "tolerance", "cone", "impratio",
-               "ls_iterations", "noslip_iterations", "jacobian", "density", "viscosity", "wind"},
-    "flag": None,  # <option><flag .../>: MuJoCo solver switches
-    "body": {"name", "pos", "quat", "axisangle", "zaxis", "childclass", "user"},
-    "freejoint": {"name", "group", "align"},
-    "joint": {"name", "type", "axis", "pos", "range", "limited", "armature", "damping", "stiffness", "class",
-              "frictionloss", "ref", "springref", "solreflimit", "solimplimit", "margin", "group", "user",
-              "actuatorfrcrange", "actuatorfrclimited"},
-    "geom": {"name", "type", "size", "fromto", "pos", "quat", "axisangle", "zaxis", "density", "mass", "class",
-             "rgba", "material", "group", "contype", "conaffinity", "condim", "friction", "solref", "solimp",
-             "margin", "gap", "priority", "solmix", "user"},
-    "inertial": {"pos", "quat", "mass", "diaginertia", "fullinertia"},
-    "position": {"name", "joint", "kp", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
-                 "gear", "user", "group"},
-    "motor": {"name", "joint", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class",
-              "user", "group"},
-    "text": {"name", "data"},
-    "numeric": {"name", "data", "size"},
-}
-SHAPES = ("sphere", "capsule", "box")
-
-
-@dataclass
-class Shape:
-    """A collision shape in its link's frame. sphere: (radius,); capsule: (radius, half_length) along
-    local z; box: half extents."""
-
-    name: str
-    kind: str
-    link: int
-    pos: np.ndarray
-    quat: np.ndarray  # w, x, y, z
-    size: np.ndarray
-
-
-@dataclass
-class Link:
-    name: str
-    parent: int  # -1 for the root
-    pos: np.ndarray  # body origin in the parent frame at q = 0 (m)
-    quat: np.ndarray  # body orientation in the parent frame at q = 0 (w, x, y, z)
-    mass: float  # kg
-    com: np.ndarray  # centre of mass in the link frame (m)
-    inertia: np.ndarray  # 3x3 about the centre of mass, link frame (kg·m²)
-    joint: int = -1  # index into Character.joints, -1 for the root and welded links
-    line: int = 0
-
-
-@dataclass
-class Joint:
-    """One 1- or 3-DOF joint: R = R(axis0, q0)·R(axis1, q1)·R(axis2, q2), intrinsic, about `anchor`."""
-
-    name: str
-    link: int
-    dof_names: list
-    dof_start: int  # first index in the joint-angle vector (qpos index 7 + dof_start)
-    axes: np.ndarray  # (n, 3) unit axes in the link frame
-    anchor: np.ndarray  # rotation centre in the link frame (m)
-    lower: np.ndarray  # (n,) Euler limits (rad)
-    upper: np.ndarray
-    armature: np.ndarray  # (n,) kg·m²
-    damping: np.ndarray  # (n,) passive damping N·m·s/rad
-    stiffness_max: np.ndarray  # (n,) maximal servo stiffness N·m/rad
-    damping_max: np.ndarray  # (n,) maximal servo damping N·m·s/rad
-    torque_limit: np.ndarray  # (n,) N·m
-
-    @property
-    def num_dofs(self) -> int:
-        return len(self.dof_names)
-
-
-@dataclass
-class Character:
-    name: str
-    path: str
-    links: list
-    joints: list
-    shapes: list
-    feet: list = field(default_factory=list)  # link indices
-    hands: list = field(default_factory=list)
-    head: int = -1
-    neck: int = -1  # the link whose frame gaze goals are expressed in
-    head_top: np.ndarray = field(default_factory=lambda: np.zeros(3))  # in the head frame (m)
-    gaze_axis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))  # in the head frame
-    timestep: float = 1.0 / 240.0
-    gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
-
-    @property
-    def num_links(self) -> int:
-        return len(self.links)
-
-    @property
-    def num_dofs(self) -> int:
-        """Joint DOFs (Euler angles), without the free root."""
-        return sum(joint.num_dofs for joint in self.joints)
-
-    @property
-    def nq(self) -> int:
-        return 7 + self.num_dofs
-
-    @property
-    def nv(self) -> int:
-        return 6 + self.num_dofs
-
-    @property
-    def total_mass(self) -> float:
-        return float(sum(link.mass for link in self.links))
-
-    def link_index(self, name: str) -> int:
-        for i, link in enumerate(self.links):
-            if link.name == name:
-                return i
-        raise KeyError(f"character '{self.name}' has no link '{name}'")
-
-    def joint_index(self, name: str) -> int:
-        for i, joint in enumerate(self.joints):
-            if joint.name == name:
-                return i
-        raise KeyError(f"character '{self.name}' has no joint '{name}'")
-
-    def dof_array(self, attribute: str) -> np.ndarray:
-        """Concatenate a per-DOF joint attribute (e.g. 'lower', 'stiffness_max') over all joints."""
-        return np.concatenate([getattr(joint, attribute) for joint in self.joints])
-
-    def rest_q(self) -> np.ndarray:
-        """Generalised coordinates of the rest pose: root at its file position, all angles 0."""
-        q = np.zeros(self.nq)
-        q[0:3] = self.links[0].pos
-        q[3:7] = self.links[0].quat
-        return q
+from .character import CHARACTER_DIR, SHAPES, Character, Joint, Link, Shape, shape_mass_from_given, shape_mass_inertia
+from .mjcf import IGNORED, AttributeReader, CharacterError, Defaults, Element, parse_xml
+from .rotations import quat_from_z_to, quat_to_matrix
 
 
 def character_path(name_or_path: str) -> str:
@@ -174,106 +26,22 @@ def character_path(name_or_path: str) -> str:
 
 def load_character(name_or_path: str) -> Character:
     path = character_path(name_or_path)
-    return _Reader(path).read()
+    return MjcfReader(path).read()
 
 
-# ---------------------------------------------------------------------------------------------
-# Mass and inertia of shapes (MuJoCo's formulas).
+class MjcfReader(AttributeReader):
+    """One MJCF file -> Character: bodies, joints, geoms, inertia, actuators, custom fields."""
 
-
-def shape_mass_inertia(kind: str, size: np.ndarray, density: float):
-    """Volume-based mass and principal inertia about the shape centre (MuJoCo's formulas)."""
-    if kind == "sphere":
-        r = size[0]
-        mass = density * 4.0 / 3.0 * math.pi * r**3
-        return mass, np.full(3, 0.4 * mass * r * r)
-    if kind == "box":
-        a, b, c = size
-        mass = density * 8.0 * a * b * c
-        return mass, mass / 3.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
-    r, half_length = size
-    height = 2.0 * half_length
-    mass = density * (4.0 / 3.0 * math.pi * r**3 + math.pi * r * r * height)
-    return mass, capsule_inertia(mass, r, height)
-
-
-def capsule_inertia(mass, r, height):
-    sphere_mass = mass * 4.0 * r / (4.0 * r + 3.0 * height)
-    cylinder_mass = mass - sphere_mass
-    transverse = cylinder_mass * (3 * r * r + height * height) / 12.0
-    transverse += 0.4 * sphere_mass * r * r + sphere_mass * height * (3 * r + 2 * height) / 8.0
-    axial = cylinder_mass * r * r / 2.0 + 0.4 * sphere_mass * r * r
-    return np.array([transverse, transverse, axial])
-
-
-def shape_mass_from_given(kind, size, mass):
-    """Principal inertia of a shape whose mass is given (geom `mass`), uniform density."""
-    unit_mass, unit_inertia = shape_mass_inertia(kind, size, 1.0)
-    return mass, unit_inertia * (mass / unit_mass)
-
-
-# ---------------------------------------------------------------------------------------------
-
-
-class _Reader:
     def __init__(self, path: str):
-        self.path = path
+        super().__init__(path)
         self.root = parse_xml(path)
         self.defaults = Defaults(self.root, path)
-        self.angle_scale = math.pi / 180.0  # MuJoCo's default compiler angle unit is degrees
         self.inertia_from_geom = "auto"
         self.links: list[Link] = []
         self.joints: list[Joint] = []
         self.shapes: list[Shape] = []
         self.hinges: dict[str, tuple[int, int, Element]] = {}  # hinge name -> (joint, dof within joint, element)
         self.num_dofs = 0
-
-    # -- errors and attribute parsing
-    def error(self, element: Element, message: str):
-        return CharacterError(f"{element.where(self.path)}: {message}")
-
-    def check_attributes(self, element: Element, attrs: dict):
-        allowed = ATTRIBUTES.get(element.tag)
-        if allowed is None:
-            return
-        for key in attrs:
-            if key not in allowed:
-                raise self.error(element, f"attribute '{key}' is not supported by warp-regail's MJCF subset")
-
-    def floats(self, element: Element, attrs: dict, key: str, count: int | None = None, default=None):
-        if key not in attrs:
-            if default is None:
-                raise self.error(element, f"missing attribute '{key}'")
-            return np.array(default, dtype=float)
-        try:
-            values = np.array([float(v) for v in attrs[key].split()], dtype=float)
-        except ValueError:
-            raise self.error(element, f"attribute {key}='{attrs[key]}' is not a list of numbers") from None
-        if count is not None and len(values) != count:
-            raise self.error(element, f"attribute {key}='{attrs[key]}' needs {count} numbers, got {len(values)}")
-        if not np.all(np.isfinite(values)):
-            raise self.error(element, f"attribute {key}='{attrs[key]}' is not finite")
-        return values
-
-    def orientation(self, element: Element, attrs: dict) -> np.ndarray:
-        given = [k for k in ("quat", "axisangle", "zaxis", "euler", "xyaxes") if k in attrs]
-        if len(given) > 1:
-            raise self.error(element, f"orientation given twice ({', '.join(given)})")
-        if not given:
-            return np.array([1.0, 0.0, 0.0, 0.0])
-        key = given[0]
-        if key == "quat":
-            q = self.floats(element, attrs, "quat", 4)
-            norm = np.linalg.norm(q)
-            if norm < 1e-12:
-                raise self.error(element, "quat has zero length")
-            return q / norm
-        if key == "axisangle":
-            v = self.floats(element, attrs, "axisangle", 4)
-            return quat_from_axis_angle(v[:3], v[3] * self.angle_scale)
-        if key == "zaxis":
-            return quat_from_z_to(self.floats(element, attrs, "zaxis", 3))
-        raise self.error(element, f"orientation '{key}' is not supported (use quat, axisangle or zaxis)")
 
     # -- top level
     def read(self) -> Character:

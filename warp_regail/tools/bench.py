@@ -15,8 +15,8 @@ import numpy as np
 import warp as wp
 
 from warp_regail import load_character
-from warp_regail.simulator import Simulator
-from warp_regail.terrain import Terrain, TerrainConfig
+from warp_regail.sim.simulator import Simulator
+from warp_regail.sim.terrain import Terrain, TerrainConfig
 
 
 def mujoco_rate(character, timestep: float, seconds: float, contacts: bool = False) -> float:

@@ -9,7 +9,7 @@ import numpy as np
 import warp as wp
 
 from .features import Goals
-from .kernels import goals as kernels
+from ..kernels import goals as kernels
 
 
 @dataclass

@@ -10,9 +10,9 @@ from itertools import product
 import numpy as np
 import warp as wp
 
-from .character import Character, Shape
-from .rotations import quat_to_matrix
-from .kernels import contacts as kernels
+from ..assets.character import Character, Shape
+from ..assets.rotations import quat_to_matrix
+from ..kernels import contacts as kernels
 
 BOX_CORNERS = np.array(list(product((-1.0, 1.0), repeat=3)))
 KIND = {"sphere": kernels.SHAPE_SPHERE, "capsule": kernels.SHAPE_CAPSULE, "box": kernels.SHAPE_BOX}

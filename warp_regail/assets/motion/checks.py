@@ -1,0 +1,247 @@
+"""Clip validation: limits, loop seam, root advance, stance and alternation of the feet."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..character import Character
+from ..kinematics import evaluate
+from ..rotations import quat_to_matrix, quat_multiply, quat_conjugate, quat_log
+from ..kinematics import rest_pose
+
+if TYPE_CHECKING:  # clip.py imports this module
+    from .clip import Clip
+
+
+# Validation thresholds (characters/README.md, "Clip format").
+LIMIT_TOLERANCE_RAD = 1e-6
+STANCE_HEIGHT_M = 0.02  # a foot's lowest point this close to z = 0 may be in stance
+STANCE_SPEED_M_S = 0.1  # ... and its material point there moves slower than this
+MIN_STANCE_FRACTION = 0.1  # each foot needs one contiguous stance phase this long (fraction of the clip)
+MIN_ROOT_SPEED_M_S = 0.1
+LOOP_STEP_FACTOR = 1.5  # the wrap step may be this many times the 95th-percentile ordinary step ...
+LOOP_ANGLE_SLACK_RAD = math.radians(0.5)  # ... plus this (joints that barely move)
+LOOP_POSITION_SLACK_M = 0.005
+MIN_BEAT_SPACING = 0.1  # a 4-beat walk puts touchdowns at least this far apart (fraction of the cycle)
+
+
+# ---------------------------------------------------------------------------------------------
+# Validation
+
+
+@dataclass
+class Check:
+    name: str
+    ok: bool
+    message: str
+
+    def __post_init__(self):
+        self.ok = bool(self.ok)  # numpy booleans do not print as JSON
+
+
+@dataclass
+class ValidationReport:
+    checks: list
+    worst_limit_violation_rad: float
+    worst_limit_dof: str
+    mean_root_speed_m_s: float  # horizontal root advance over the clip's duration
+    stance_fraction: dict  # foot link name -> fraction of frames in stance
+    touchdown_order: list  # foot link names in order of their stance phases' starts
+
+    @property
+    def ok(self) -> bool:
+        return all(check.ok for check in self.checks)
+
+    def failures(self) -> list:
+        return [check for check in self.checks if not check.ok]
+
+
+def foot_contact_points(character: Character, poses: dict) -> tuple:
+    """Per foot, the lowest point of its shapes and that material point's velocity, per frame:
+    heights (T, F), points (T, F, 3), velocities (T, F, 3). `poses` from playback/evaluate."""
+    count = len(poses["link_pos"])
+    heights = np.full((count, len(character.feet)), np.inf)
+    points = np.zeros((count, len(character.feet), 3))
+    for f, link in enumerate(character.feet):
+        origin, rotation = poses["link_pos"][:, link], quat_to_matrix(poses["link_quat"][:, link])
+        for shape in character.shapes:
+            if shape.link != link:
+                continue
+            centre = origin + rotation @ shape.pos
+            frame = rotation @ quat_to_matrix(shape.quat)
+            if shape.kind == "sphere":
+                candidates = centre[:, None] - [0.0, 0.0, shape.size[0]]
+            elif shape.kind == "capsule":
+                ends = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]) * shape.size[1]
+                candidates = centre[:, None] + np.einsum("nij,kj->nki", frame, ends) - [0.0, 0.0, shape.size[0]]
+            else:
+                corners = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)]) * shape.size
+                candidates = centre[:, None] + np.einsum("nij,kj->nki", frame, corners)
+            lowest = np.argmin(candidates[..., 2], axis=1)
+            point = candidates[np.arange(count), lowest]
+            better = point[:, 2] < heights[:, f]
+            heights[better, f], points[better, f] = point[better, 2], point[better]
+    velocities = np.zeros_like(points)
+    if "link_linear_velocity" in poses:
+        for f, link in enumerate(character.feet):
+            lever = points[:, f] - poses["link_pos"][:, link]
+            velocities[:, f] = poses["link_linear_velocity"][:, link] + np.cross(poses["link_angular_velocity"][:, link], lever)
+    return heights, points, velocities
+
+
+def _runs(flags: np.ndarray, cyclic: bool) -> list:
+    """(start, length) of the runs of True in `flags`; a cyclic run may wrap past the end."""
+    n = len(flags)
+    if flags.all():
+        return [(0, n)]
+    runs, start = [], None
+    for i, flag in enumerate(flags):
+        if flag and start is None:
+            start = i
+        if not flag and start is not None:
+            runs.append((start, i - start))
+            start = None
+    if start is not None:
+        if cyclic and runs and runs[0][0] == 0:
+            runs[0] = (start, n - start + runs[0][1])
+        else:
+            runs.append((start, n - start))
+    return runs
+
+
+def _foot_labels(character: Character) -> list:
+    """'L'/'R' per foot, plus 'F'/'H' (fore/hind) for four feet, from the rest pose in the root frame."""
+    orientation, centre = rest_pose(character)
+    position = centre[character.feet] @ orientation[0]  # into the root frame
+    labels = ["L" if p[1] > 0 else "R" for p in position]
+    if len(labels) == 4:
+        middle = position[:, 0].mean()
+        labels = [side + ("F" if p[0] > middle else "H") for side, p in zip(labels, position)]
+    return labels
+
+
+def validate(clip: Clip, character: Character) -> ValidationReport:
+    """Check a clip against its character: limits, loop closure, root advance, stance phases per foot
+    and their alternation (characters/README.md, "Clip format")."""
+    checks = []
+    n = clip.num_frames
+
+    lower, upper = character.dof_array("lower"), character.dof_array("upper")
+    excess = np.maximum(lower - clip.joint_angles, clip.joint_angles - upper)
+    frame, dof = np.unravel_index(np.argmax(excess), excess.shape)
+    worst = max(0.0, float(excess[frame, dof]))
+    dof_names = [name for joint in character.joints for name in joint.dof_names]
+    worst_dof = dof_names[dof] if worst > 0 else ""
+    checks.append(Check("limits", worst <= LIMIT_TOLERANCE_RAD, "angles within limits" if worst == 0 else
+                        f"angles within limits (worst violation {math.degrees(worst):.3f} deg at '{worst_dof}', frame {frame})"))
+
+    if clip.loop:
+        checks.append(_loop_check(clip, dof_names))
+
+    advance = clip.loop_offset if clip.loop else clip.root_pos[-1] - clip.root_pos[0]
+    speed = float(np.linalg.norm(advance[:2]) / clip.duration)
+    checks.append(Check("root_advances", speed >= MIN_ROOT_SPEED_M_S,
+                        f"root advances at {speed:.3f} m/s (needs >= {MIN_ROOT_SPEED_M_S})"))
+
+    poses = evaluate(character, clip.q(), clip.qd())
+    heights, _, velocities = foot_contact_points(character, poses)
+    speeds = np.linalg.norm(velocities, axis=2)
+    names = [character.links[link].name for link in character.feet]
+    fractions, phases = {}, []
+    for f, name in enumerate(names):
+        stance = (np.abs(heights[:, f]) <= STANCE_HEIGHT_M) & (speeds[:, f] <= STANCE_SPEED_M_S)
+        fractions[name] = float(stance.mean())
+        runs = _runs(stance, clip.loop)
+        long_runs = [run for run in runs if run[1] >= max(2, MIN_STANCE_FRACTION * n)]
+        phases += [(start, f) for start, _ in long_runs]
+        lowest = float(heights[:, f].min())
+        checks.append(Check(f"stance:{name}", bool(long_runs) and lowest >= -STANCE_HEIGHT_M,
+                            f"foot '{name}': longest stance phase {max([r[1] for r in runs] + [0])} of {n} frames "
+                            f"(needs >= {max(2, MIN_STANCE_FRACTION * n):.0f}) within {STANCE_HEIGHT_M} m of the "
+                            f"ground and below {STANCE_SPEED_M_S} m/s (lowest point {lowest:+.3f} m)"))
+    phases.sort()
+    order = [names[f] for _, f in phases]
+    if len(names) in (2, 4):
+        checks.append(_alternation_check(phases, _foot_labels(character), n, clip.loop))
+    return ValidationReport(checks, worst, worst_dof, speed, fractions, order)
+
+
+def _loop_check(clip: Clip, dof_names: list) -> Check:
+    """The wrap step (last frame -> first frame of the next cycle) against the ordinary steps."""
+    q = clip.q()
+    after = np.roll(q, -1, axis=0)
+    after[-1, :3] += clip.loop_offset
+    angle_steps = np.abs(after[:, 7:] - q[:, 7:])
+    rotation_steps = np.linalg.norm(quat_log(quat_multiply(quat_conjugate(q[:, 3:7]), after[:, 3:7])), axis=1)
+    position_steps = np.linalg.norm((after[:, :3] - q[:, :3]) - clip.loop_offset / clip.num_frames, axis=1)
+    problems = []
+
+    def compare(steps, slack):
+        allowed = LOOP_STEP_FACTOR * np.percentile(steps[:-1], 95, axis=0) + slack
+        return steps[-1] - allowed, allowed
+
+    over, allowed = compare(angle_steps, LOOP_ANGLE_SLACK_RAD)
+    for k in np.flatnonzero(over > 0):
+        problems.append(f"'{dof_names[k]}' jumps {math.degrees(angle_steps[-1, k]):.1f} deg "
+                        f"(allowed {math.degrees(allowed[k]):.1f})")
+    over, allowed = compare(rotation_steps, LOOP_ANGLE_SLACK_RAD)
+    if over > 0:
+        problems.append(f"root orientation jumps {math.degrees(rotation_steps[-1]):.1f} deg "
+                        f"(allowed {math.degrees(allowed):.1f})")
+    over, allowed = compare(position_steps, LOOP_POSITION_SLACK_M)
+    if over > 0:
+        problems.append(f"root position jumps {position_steps[-1] * 1000:.0f} mm off its mean step "
+                        f"(allowed {allowed * 1000:.0f})")
+    message = "loops (last -> first step like an ordinary step)"
+    return Check("loops", not problems, message if not problems else "does not loop: " + ", ".join(problems))
+
+
+def _alternation_check(phases: list, labels: list, frames: int, cyclic: bool) -> Check:
+    """Two feet: stance phases alternate left/right. Four feet: a 4-beat walk, one stance phase per
+    foot, hind and fore touchdowns interleaved, each pair alternating sides. Either way successive
+    touchdowns lie at least MIN_BEAT_SPACING of the clip apart (not together, as in a hop or a trot)."""
+    sequence = [labels[f] for _, f in phases]
+    text = " ".join(sequence) or "none"
+    pairs = list(zip(sequence, sequence[1:] + (sequence[:1] if cyclic else [])))
+    starts = [start for start, _ in phases]
+    gaps = np.diff(starts + ([starts[0] + frames] if cyclic and starts else []))
+    spread = len(gaps) > 0 and gaps.min() >= MIN_BEAT_SPACING * frames
+    spacing = (f"closest touchdowns {int(gaps.min()) if len(gaps) else 0} frames apart "
+               f"(needs >= {MIN_BEAT_SPACING * frames:.1f})")
+    if len(labels) == 2:
+        ok = len(set(sequence)) == 2 and all(a != b for a, b in pairs) and spread
+        return Check("alternation", ok, f"stance phases alternate left/right: touchdowns {text}, {spacing}")
+    one_each = sorted(f for _, f in phases) == list(range(4))
+    interleaved = all(a[1] != b[1] for a, b in pairs)
+    sides = [s[0] for s in sequence]
+    pairs_alternate = len(sides) == 4 and sides[0] != sides[2] and sides[1] != sides[3]
+    kind = ""
+    if one_each and interleaved and pairs_alternate:
+        kind = " (lateral sequence)" if sequence[0][0] == sequence[1][0] else " (diagonal sequence)"
+    ok = one_each and interleaved and pairs_alternate and spread
+    return Check("alternation", ok, f"4-beat walk{kind}: touchdowns {text}, {spacing}")
+
+
+def summary(clip: Clip, character: Character) -> dict:
+    """What `train.py clip` prints: frames, fps, duration, mean root speed, stance fraction per foot,
+    worst joint-limit violation, and the validation verdicts."""
+    report = clip.report or validate(clip, character)
+    return {
+        "character": character.name,
+        "frames": clip.num_frames,
+        "fps": clip.fps,
+        "duration_s": clip.duration,
+        "loop": clip.loop,
+        "mean_root_speed_m_s": report.mean_root_speed_m_s,
+        "stance_fraction": report.stance_fraction,
+        "touchdown_order": report.touchdown_order,
+        "worst_limit_violation_rad": report.worst_limit_violation_rad,
+        "worst_limit_dof": report.worst_limit_dof,
+        "valid": report.ok,
+        "checks": {check.name: {"ok": check.ok, "message": check.message} for check in report.checks},
+        "notes": list(clip.notes),
+    }

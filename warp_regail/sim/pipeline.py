@@ -1,0 +1,187 @@
+"""The recorded pipeline of the simulator: each function returns the kernel launches of one stage, in
+the order they run (Simulator replays them, on CUDA as one graph per control step).
+
+A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
+the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × (joint-limit rows →
+constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → PGS → constrained velocity) → [contact impulses kept as warm
+starts, external ones added to the momentum target] → semi-implicit Euler of the character [and the
+cubes] → FK → spatial inertias → [momentum projection]. A control step ends with link velocities.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from ..kernels import constraints, dynamics, integrate
+from ..kernels import contacts as contact_kernels
+from ..kernels import kinematics as kinematics_kernels
+
+# Joint-limit softness: the stiffest MuJoCo allows (time constant 2h, its refsafe bound), critically damped,
+# and a high impedance; with these a servo at kp_max driving up to 1 rad past a limit holds within
+# JOINT_LIMIT_TOLERANCE (constraints.py derives the static bound Δ/25; tests check it under dynamics).
+LIMIT_DAMPING_RATIO = 1.0
+LIMIT_IMPEDANCE = 0.99
+CONTACT_DAMPING_RATIO = 1.0
+CONTACT_IMPEDANCE = 0.98  # above MuJoCo's default solimp (0.9-0.95): steady penetration scales with (1 - d) / d²
+SPECULATIVE_SPEED = 25.0  # m/s: slots approaching faster than this may cross the margin within one step unseen
+
+
+def launch(sim, kernel, dim, inputs, outputs=()):
+    return wp.launch(kernel, dim=dim, inputs=inputs, outputs=list(outputs), device=sim.device, record_cmd=True)
+
+
+def record_kinematics(sim) -> list:
+    """FK and spatial inertias at the current q."""
+    m, s, n = sim.model, sim.state, sim.num_envs
+    return [
+        launch(sim, kinematics_kernels.forward_kinematics, n,
+               [s.q, m.link_parent, m.link_pos, m.link_rot, m.link_anchor, m.link_dof_start, m.link_dof_count, m.dof_axis],
+               [s.link_transform, s.joint_anchor_world, s.dof_axis_world]),
+        launch(sim, dynamics.spatial_inertias, (n, m.num_links),
+               [s.link_transform, m.link_mass, m.link_com, m.link_inertia], [s.link_moment, s.link_rot_inertia]),
+    ]
+
+
+def record_dynamics(sim) -> list:
+    """C, ∂C/∂qd and H at the current state (kinematics already evaluated)."""
+    m, s, c, n = sim.model, sim.state, sim.control, sim.num_envs
+    return [
+        launch(sim, dynamics.bias_forces, n,
+               [s.qd, sim.gravity, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
+               s.joint_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, c.link_force, c.link_torque],
+               [s.link_spatial_velocity, s.link_bias_acceleration, s.link_wrench, s.bias_force]),
+        launch(sim, dynamics.bias_velocity_derivative, n,
+               [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
+               s.joint_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity],
+               [s.dof_bias_acceleration, s.dof_wrench, s.bias_velocity_derivative]),
+        launch(sim, dynamics.mass_matrix, n,
+               [m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, m.dof_armature, s.link_transform,
+               s.joint_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia],
+               [s.composite_mass, s.composite_moment, s.composite_inertia, s.mass_matrix]),
+    ]
+
+
+def record_substep(sim) -> list:
+    """One substep; expects the kinematics of the current q and leaves those of the new one."""
+    m, s, c, n, h = sim.model, sim.state, sim.control, sim.num_envs, sim.timestep
+    launches = record_dynamics(sim)
+    if sim.conserve_momentum:
+        launches.append(launch(sim, integrate.momentum_target, n,
+                               [sim.gravity, h, m.link_mass, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity,
+                               c.link_force, c.link_torque],
+                               [sim.target_momentum]))
+    launches += [
+        launch(sim, dynamics.stable_pd, (n, sim.character.nv),
+               [s.q, s.qd, s.bias_force, c.target, c.stiffness, c.damping, m.dof_stiffness_max, m.dof_damping_max,
+               m.dof_torque_limit, m.dof_damping, h],
+               [sim.applied_torque_array, sim.inertia_diagonal, sim.rhs]),
+        launch(sim, dynamics.implicit_factor_solve, n,
+               [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs,
+               s.qd, h],
+               [sim.factor, sim._free_velocity_column]),
+    ]
+    if sim.num_projectiles:
+        launches.append(launch(sim, integrate.projectile_free_velocity, (n, sim.num_projectiles),
+                               [sim.gravity, h, sim.projectile_velocity_array, sim.projectile_active_array],
+                               [sim.free_velocity]))
+    velocity = sim.free_velocity
+    limits = sim.joint_limits and sim.character.num_dofs > 0
+    if sim.contacts:
+        launches += record_contacts(sim)
+    if limits or sim.contacts:
+        for refine, predicted in ((0, sim.free_velocity), (1, sim.velocity)):
+            if limits:
+                launches.append(launch(sim, constraints.joint_limit_rows, n,
+                                       [s.q, s.qd, predicted, refine, m.dof_lower, m.dof_upper, h, sim.limit_time_constant,
+                                       LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
+                                       [sim.limit_side, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
+                                       sim.row_impedance, sim.row_impulse]))
+            launches += [
+                launch(sim, constraints.constraint_response, n,
+                       [m.dof_parent, sim.factor, sim.row_jacobian, sim.row_active, sim.projectile_mass,
+                       sim.projectile_size],
+                       [sim.response, sim.delassus]),
+                launch(sim, constraints.projected_gauss_seidel, n,
+                       [sim.free_velocity, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
+                       sim.row_impedance, sim.delassus, sim.pgs_iterations, sim.num_limit_rows, sim.friction],
+                       [sim.row_index, sim.row_bias, sim.row_impulse]),
+                launch(sim, constraints.constrained_velocity, (n, sim.velocity.shape[1]),
+                       [sim.free_velocity, sim.row_active, sim.row_impulse, sim.response], [sim.velocity]),
+            ]
+        velocity = sim.velocity
+    if sim.contacts:
+        launches.append(launch(sim, constraints.store_contact_impulses, n,
+                               [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_limit_rows],
+                               [sim.slot_impulse]))
+        if sim.conserve_momentum:
+            launches.append(launch(sim, constraints.external_contact_momentum, n,
+                                   [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_limit_rows,
+                                   sim.slots.body_a, sim.slots.body_b, sim.slot_point_a, sim.slot_point_b,
+                                   sim.slot_normal, m.link_mass, s.link_moment, s.link_transform],
+                                   [sim.target_momentum]))
+    launches.append(launch(sim, integrate.integrate, n, [h, velocity], [s.q, s.qd]))
+    if sim.num_projectiles:
+        launches.append(launch(sim, integrate.integrate_projectiles, (n, sim.num_projectiles),
+                               [h, velocity, sim.projectile_active_array],
+                               [sim.projectile_velocity_array, sim.projectile_transform_array]))
+    launches += record_kinematics(sim)
+    if sim.conserve_momentum:
+        launches.append(launch(sim, integrate.momentum_projection, n,
+                               [sim.target_momentum, m.link_parent, m.link_dof_start, m.link_dof_count,
+                               m.link_mass, s.link_transform, s.joint_anchor_world, s.dof_axis_world, s.link_moment,
+                               s.link_rot_inertia],
+                               [s.link_spatial_velocity, s.qd]))
+    return launches
+
+
+def record_collision(sim) -> list:
+    """Collision slots at the current poses."""
+    s, n, sl = sim.state, sim.num_envs, sim.slots
+    use_heightfield, heights, cell, offsets = sim._heightfield
+    slot_outputs = [sim.slot_point_a, sim.slot_point_b, sim.slot_normal, sim.slot_distance]
+    launches = [launch(sim, contact_kernels.ground_contacts, (n, sl.num_ground),
+                       [s.link_transform, sl.ground_link, sl.ground_point, sl.ground_radius, use_heightfield,
+                       sim.ground_normal, sim.ground_offset, heights, cell, offsets], slot_outputs)]
+    if sl.num_pairs:
+        launches.append(launch(sim, contact_kernels.pair_contacts, (n, sl.num_pairs),
+                               [s.link_transform, sl.pair_link_a, sl.pair_link_b, sl.segment_start, sl.segment_end,
+                               sl.segment_radius, sl.shape_kind, sl.shape_transform, sl.shape_size, sl.ranges["self"].start],
+                               slot_outputs))
+    if sim.num_projectiles:
+        launches.append(launch(sim, contact_kernels.projectile_contacts, (n, sim.num_projectiles, sl.projectile_entries),
+                               [s.link_transform, sim.projectile_transform_array, sim.projectile_size,
+                               sim.projectile_active_array, sl.projectile_kind, sl.projectile_link, sl.projectile_corner,
+                               sl.projectile_segment_start, sl.projectile_segment_end, sl.projectile_segment_radius,
+                               sl.projectile_shape_kind, sl.projectile_shape_transform, sl.projectile_shape_size,
+                               use_heightfield, sim.ground_normal, sim.ground_offset, heights, cell, offsets,
+                               sl.ranges["projectile"].start],
+                               slot_outputs))
+    return launches
+
+
+def record_contacts(sim) -> list:
+    """Collision slots at the current poses, then the contact rows of the slots within reach."""
+    m, s, n, sl = sim.model, sim.state, sim.num_envs, sim.slots
+    reach = sim.contact_margin + SPECULATIVE_SPEED * sim.timestep
+    rows = launch(sim, constraints.contact_rows, n,
+                  [s.qd, sim.projectile_velocity_array, sim.free_velocity, sl.body_a, sl.body_b, sim.slot_point_a,
+                  sim.slot_point_b, sim.slot_normal, sim.slot_distance, m.link_parent, m.link_dof_start,
+                  m.link_dof_count, s.link_transform, s.joint_anchor_world, s.dof_axis_world,
+                  sim.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, sim.gravity,
+                  sim.contact_margin, reach, sim.timestep, sim.contact_time_constant,
+                  CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_limit_rows, sim.slot_impulse],
+                  [sim.contact_slot, sim.contact_count, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
+                  sim.row_impedance, sim.row_impulse])
+    # Every substep's distances enter the running minimum: a control step's last pose alone misses most.
+    deepest = launch(sim, contact_kernels.track_deepest, sim.slot_distance.shape, [sim.slot_distance], [sim.slot_deepest])
+    return record_collision(sim) + [deepest, rows]
+
+
+def record_velocities(sim) -> list:
+    m, s = sim.model, sim.state
+    return [
+        launch(sim, kinematics_kernels.link_velocities, sim.num_envs,
+               [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, s.link_transform, s.joint_anchor_world,
+               s.dof_axis_world],
+               [s.link_linear_velocity, s.link_angular_velocity]),
+    ]

@@ -1,0 +1,335 @@
+"""The simulator: `num_envs` copies of a character, all buffers allocated once (a step allocates
+nothing), one control step = `substeps` physics substeps of the recorded pipeline (pipeline.py), then
+link velocities, so that poses and velocities describe the final state. On CUDA the control step is
+captured once in a CUDA graph and replayed; on CPU the recorded launches are replayed directly.
+Everything runs on Warp's current stream: a torch loop on CUDA that reads the zero-copy views should run
+inside `wp.ScopedStream(wp.stream_from_torch(device))` (or synchronise) so that both are ordered.
+
+Projectile cubes are free rigid bodies whose velocities (world linear, world angular; 6 per cube) follow
+the character's nv in the velocity vectors of the constraint solve, so that one PGS handles their
+contacts with the terrain and with the links in the same metric. The validation helpers (H, C, q̈,
+∂C/∂qd against MuJoCo) are in oracle.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import warp as wp
+
+from ..assets.character import Character
+from ..assets.reader import load_character
+from .contacts import ContactSlots
+from ..kernels import constraints
+from ..kernels import contacts as contact_kernels
+from . import pipeline
+from .model import Control, Model, State
+from .oracle import Oracle, as_array
+from .terrain import Terrain, TerrainConfig
+
+CONTACT_TIME_CONSTANT = 0.01  # s: half MuJoCo's default solref; with 0.02 s servos at kp_max pushed a hand 4 cm into the ground
+CONTACT_MARGIN = 0.02  # m: slots this close to touching become (speculative) rows
+MAX_CONTACTS = 48  # per env: fixed rows keep the step graph-capturable (a ragdoll lying on rough ground uses ~35)
+PROJECTILE_CONTACTS = 16  # more rows per cube
+JOINT_LIMIT_TOLERANCE = 0.05  # rad: what the joint-limit rows hold (pipeline.LIMIT_*)
+PGS_ITERATIONS = 20
+
+
+def _assign(destination: wp.array, value):
+    if isinstance(value, torch.Tensor):
+        wp.copy(destination, wp.from_torch(value.to(torch.float32).contiguous(), dtype=destination.dtype))
+    else:
+        destination.assign(value.astype(np.float32))
+
+
+class Simulator(Oracle):
+    """Articulated characters in generalised coordinates (MuJoCo's qpos/qvel layout), num_envs copies.
+
+    `timestep` is the physics substep h (s); a control step is `substeps` of them. `fixed_gains` is the
+    paper's ablation: every servo at half its maximal stiffness and damping, whatever set_targets says.
+    `implicit_coriolis` θ puts θ·h·∂C/∂qd into the step matrix G (kernels/dynamics.py): 0 is MuJoCo's Euler
+    integrator, 1 its `implicit` one (Newton linearisation), ½ (default) evaluates the Coriolis and
+    centrifugal forces as B(qd, qd⁺), the bilinear form of C between the old and new velocity, which is the
+    energy-consistent choice and the one that stays stable with undamped servos at kp_max (measured).
+    `conserve_momentum` restores Newton's total momentum after each substep (integrate.momentum_projection);
+    without it, and with servos off, a substep is exactly MuJoCo's integrator of the same θ.
+    `projectiles` cubes per env (contacts only) are parked until set_projectiles throws them.
+    """
+
+    def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
+                 substeps: int = 8, fixed_gains: bool = False, gravity: bool = True, joint_limits: bool = True,
+                 implicit_coriolis: float = 0.5, conserve_momentum: bool = True, limit_time_constant: float | None = None,
+                 pgs_iterations: int = PGS_ITERATIONS, contacts: bool = False, terrain: Terrain | None = None,
+                 ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
+                 contact_time_constant: float = CONTACT_TIME_CONSTANT, contact_margin: float = CONTACT_MARGIN,
+                 max_contacts: int | None = None, projectiles: int = 0):
+        if isinstance(character, str):
+            character = load_character(character)
+        if num_envs < 1 or substeps < 1 or timestep <= 0.0:
+            raise ValueError(f"need num_envs >= 1, substeps >= 1, timestep > 0 (got {num_envs}, {substeps}, {timestep})")
+        self.character = character
+        self.num_envs = num_envs
+        self.timestep = float(timestep)
+        self.substeps = int(substeps)
+        self.fixed_gains = fixed_gains
+        self.joint_limits = joint_limits
+        self.conserve_momentum = conserve_momentum
+        if not 0.0 <= implicit_coriolis <= 1.0:
+            raise ValueError(f"implicit_coriolis must be in [0, 1], got {implicit_coriolis}")
+        self.implicit_coriolis = float(implicit_coriolis)
+        self.limit_time_constant = 2.0 * self.timestep if limit_time_constant is None else float(limit_time_constant)
+        if self.limit_time_constant < 2.0 * self.timestep * (1.0 - 1e-6):
+            raise ValueError(f"limit_time_constant {self.limit_time_constant} s is below 2·timestep = {2 * self.timestep} s (unstable)")
+        self.pgs_iterations = int(pgs_iterations)
+        self.gravity = wp.vec3(*(character.gravity if gravity else (0.0, 0.0, 0.0)))
+        self.model = Model.from_character(character, num_envs, device)
+        self.device = self.model.device
+        self.state = State.zeros(self.model)
+        self.control = Control.zeros(self.model)
+        n, dofs = num_envs, max(character.num_dofs, 1)
+        self.contacts = contacts
+        if projectiles < 0 or (projectiles and not contacts):
+            raise ValueError(f"projectiles ({projectiles}) must be >= 0 and need contacts=True")
+        self.num_projectiles = int(projectiles)
+        if max_contacts is None:
+            max_contacts = MAX_CONTACTS + PROJECTILE_CONTACTS * self.num_projectiles
+        if contacts:
+            if contact_time_constant < 2.0 * self.timestep * (1.0 - 1e-6):
+                raise ValueError(f"contact_time_constant {contact_time_constant} s is below 2·timestep = {2 * self.timestep} s (unstable)")
+            if friction < 0.0 or max_contacts < 1 or contact_margin < 0.0:
+                raise ValueError(f"need friction >= 0, max_contacts >= 1, contact_margin >= 0 (got {friction}, {max_contacts}, {contact_margin})")
+        self.friction, self.contact_time_constant, self.contact_margin = float(friction), float(contact_time_constant), float(contact_margin)
+        normal = np.asarray(ground_normal, dtype=np.float64)
+        self.ground_normal, self.ground_offset = wp.vec3(*(normal / np.linalg.norm(normal))), float(ground_offset)
+        self.terrain = terrain
+        self.num_limit_rows = dofs  # one joint-limit row per DOF, then three rows (normal, two friction) per contact
+        self._allocate_solver(dofs + (3 * max_contacts if contacts else 0))
+        if contacts:
+            self._allocate_contacts(max_contacts, self_collision)
+        if fixed_gains:
+            self.control.stiffness.assign(np.tile(0.5 * character.dof_array("stiffness_max"), (n, 1)).astype(np.float32))
+            self.control.damping.assign(np.tile(0.5 * character.dof_array("damping_max"), (n, 1)).astype(np.float32))
+        self._kinematics = pipeline.record_kinematics(self)
+        self._dynamics = pipeline.record_dynamics(self)
+        self._substep = pipeline.record_substep(self)
+        self._velocities = pipeline.record_velocities(self)
+        self._collision = pipeline.record_collision(self) if contacts else []
+        self._control_step = self._substep * self.substeps + self._velocities
+        self._graph = None
+        self._stepped = False
+        self._views = {}
+        self._run(self._kinematics + self._velocities)
+
+    # -- memory: every buffer a step uses, allocated once
+    def _zeros(self, shape, dtype=float) -> wp.array:
+        return wp.zeros(shape, dtype=dtype, device=self.device)
+
+    def _allocate_solver(self, rows: int):
+        """Servo, factor and constraint-row scratch; the velocity columns are the character's nv, then 6 per cube."""
+        n, nv, dofs, k = self.num_envs, self.character.nv, max(self.character.num_dofs, 1), self.num_projectiles
+        columns = nv + 6 * k
+        zeros = self._zeros
+        self.applied_torque_array = zeros((n, dofs))
+        self.inertia_diagonal = zeros((n, nv))
+        self.rhs = zeros((n, nv))
+        self.factor = zeros((n, nv, nv))
+        self.free_velocity = zeros((n, columns))
+        self._free_velocity_column = self.free_velocity.reshape((n, columns, 1))  # the solve works on a column
+        self.velocity = zeros((n, columns))
+        self.limit_side = zeros((n, dofs), int)
+        self.row_jacobian = zeros((n, rows, columns))
+        self.row_active = zeros((n, rows), int)
+        self.row_reference_velocity = zeros((n, rows))
+        self.row_impedance = zeros((n, rows))
+        self.row_impulse = zeros((n, rows))
+        self.row_index = zeros((n, rows), int)
+        self.row_bias = zeros((n, rows))
+        self.response = zeros((n, columns, rows))
+        self.delassus = zeros((n, rows, rows))
+        self.target_momentum = zeros(n, wp.spatial_vector)
+        self.projectile_transform_array = wp.array(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, k, 1)).astype(np.float32),
+                                                   dtype=wp.transform, device=self.device)
+        self.projectile_velocity_array = zeros((n, 6 * k))
+        self.projectile_size, self.projectile_mass = wp.ones((n, k), dtype=float, device=self.device), wp.ones((n, k), dtype=float, device=self.device)
+        self.projectile_active_array = zeros((n, k), int)
+
+    def _allocate_contacts(self, max_contacts: int, self_collision: bool):
+        """Collision slots and their per-slot results, and the heightfield (a flat one stands in for a plane)."""
+        n, k, zeros, terrain = self.num_envs, self.num_projectiles, self._zeros, self.terrain
+        self.slots = ContactSlots.from_character(self.character, self.device, self_collision, k)
+        slots = self.slots.num_slots
+        # Per slot: point on body a, point on body b, normal from b to a, signed distance (ContactSlots.ranges).
+        self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3), zeros((n, slots), wp.vec3)
+        self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3), zeros((n, slots))
+        self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
+        self.slot_impulse = zeros((n, slots), wp.vec3)
+        self.slot_deepest = wp.full((n, slots), contact_kernels.FAR, dtype=float, device=self.device)
+        flat = terrain or Terrain(TerrainConfig(kind="flat", size_m=1.0, cell_m=0.5), n, self.device)
+        self._heightfield = (int(terrain is not None), flat.heights, flat.cell, flat.offsets)
+
+    @staticmethod
+    def _run(launches: list):
+        for launch in launches:
+            launch.launch()
+
+    # -- stepping
+    def substep(self):
+        """One physics substep of length `timestep`, then poses and velocities of the new state."""
+        self._run(self._substep + self._velocities)
+
+    def step(self):
+        """One control step: `substeps` physics substeps (one CUDA graph launch on CUDA after the first)."""
+        if self._graph is None and self._stepped and wp.get_device(self.device).is_cuda:
+            with wp.ScopedCapture(device=self.device, force_module_load=False) as capture:
+                self._run(self._control_step)
+            self._graph = capture.graph
+        if self._graph is not None:
+            wp.capture_launch(self._graph)
+            return
+        self._run(self._control_step)  # the first step loads every module, so that a later capture records launches only
+        self._stepped = True
+
+    # -- input
+    def set_state(self, q, qd):
+        """Generalised coordinates (num_envs, nq) and velocities (num_envs, nv), numpy or torch."""
+        c = self.character
+        q, qd = as_array(q, (self.num_envs, c.nq), "q"), as_array(qd, (self.num_envs, c.nv), "qd")
+        _assign(self.state.q, q)
+        _assign(self.state.qd, qd)
+        self.row_impulse.zero_()  # constraint warm starts belong to the old state
+        self.limit_side.zero_()
+        self._run(self._kinematics + self._velocities)
+
+    def collide(self):
+        """Collision slots (contact_distance) at the current poses, outside the step: for checking a placement."""
+        if not self.contacts:
+            raise ValueError("collide needs a simulator with contacts=True")
+        self._run(self._collision)
+
+    def refresh(self):
+        """Poses and velocities from q and qd, after writing them through the views."""
+        self._run(self._kinematics + self._velocities)
+
+    def reset_envs(self, reset):
+        """After writing new q / qd for some envs through the views: forget those envs' constraint warm
+        starts and bring every env's poses and velocities up to date. `reset` (num_envs,) is nonzero for
+        the envs that were reset: a Warp int array, or numpy / torch."""
+        if not isinstance(reset, wp.array):
+            values = reset.detach().cpu().numpy() if isinstance(reset, torch.Tensor) else np.asarray(reset)
+            reset = wp.array(values.astype(np.int32), dtype=int, device=self.device)
+        if reset.shape != (self.num_envs,):
+            raise ValueError(f"reset has shape {reset.shape}, expected ({self.num_envs},)")
+        wp.launch(constraints.clear_warm_start, dim=self.row_impulse.shape, inputs=[reset], outputs=[self.limit_side, self.row_impulse],
+                  device=self.device)
+        self._run(self._kinematics + self._velocities)
+
+    def set_targets(self, target, stiffness=None, damping=None):
+        """Servo targets q* (rad), stiffness kp (N·m/rad) and damping kd (N·m·s/rad), each (num_envs, num_dofs).
+        Gains are clamped to [0, max] per DOF; with fixed_gains they are ignored (half of max is used)."""
+        shape = (self.num_envs, self.character.num_dofs)
+        values = {"target": target} if self.fixed_gains else {"target": target, "stiffness": stiffness, "damping": damping}
+        for name, value in values.items():
+            if value is not None:
+                _assign(getattr(self.control, name), as_array(value, shape, name))
+
+    def set_external_wrench(self, force, torque=None):
+        """World-frame force (N) at each link's centre of mass and torque (N·m), each (num_envs, num_links, 3)."""
+        shape = (self.num_envs, self.character.num_links, 3)
+        force = as_array(force, shape, "force")
+        torque = np.zeros(shape, np.float32) if torque is None else as_array(torque, shape, "torque")
+        _assign(self.control.link_force, force)
+        _assign(self.control.link_torque, torque)
+
+    def set_projectiles(self, position, velocity, size, mass, angular_velocity=None, active=None):
+        """Throw the cubes: centre position (m), velocity (m/s) and angular velocity (rad/s) in the world
+        frame, each (num_envs, projectiles, 3); edge length (m) and mass (kg), each (num_envs, projectiles);
+        `active` (num_envs, projectiles) is nonzero for the cubes in play (default: all), the others are parked."""
+        k = self.num_projectiles
+        if k == 0:
+            raise ValueError("this simulator has no projectiles (Simulator(..., projectiles=K))")
+        shape = (self.num_envs, k)
+
+        def host(value, shape_of, name):
+            value = as_array(value, shape_of, name)
+            return value.cpu().numpy() if isinstance(value, torch.Tensor) else value
+
+        position, velocity = host(position, shape + (3,), "position"), host(velocity, shape + (3,), "velocity")
+        spin = np.zeros(shape + (3,)) if angular_velocity is None else host(angular_velocity, shape + (3,), "angular_velocity")
+        size, mass = host(size, shape, "size"), host(mass, shape, "mass")
+        active = np.ones(shape) if active is None else host(active, shape, "active")
+        if not (np.all(size > 0.0) and np.all(mass > 0.0)):
+            raise ValueError("projectile size and mass must be > 0")
+        identity = np.tile([0.0, 0.0, 0.0, 1.0], shape + (1,))
+        self.projectile_transform_array.assign(np.concatenate([position, identity], axis=-1).astype(np.float32))
+        self.projectile_velocity_array.assign(np.concatenate([velocity, spin], axis=-1).reshape(self.num_envs, 6 * k).astype(np.float32))
+        self.projectile_size.assign(size.astype(np.float32))
+        self.projectile_mass.assign(mass.astype(np.float32))
+        self.projectile_active_array.assign((active != 0).astype(np.int32))
+
+    # -- zero-copy torch views
+    def _view(self, name: str, array: wp.array) -> torch.Tensor:
+        if name not in self._views:
+            self._views[name] = wp.to_torch(array)
+        return self._views[name]
+
+    @property
+    def q(self) -> torch.Tensor:
+        return self._view("q", self.state.q)
+
+    @property
+    def qd(self) -> torch.Tensor:
+        return self._view("qd", self.state.qd)
+
+    @property
+    def link_transform(self) -> torch.Tensor:
+        """(num_envs, num_links, 7): position, then quaternion x, y, z, w (Warp's order)."""
+        return self._view("link_transform", self.state.link_transform)
+
+    @property
+    def link_linear_velocity(self) -> torch.Tensor:
+        return self._view("link_linear_velocity", self.state.link_linear_velocity)
+
+    @property
+    def link_angular_velocity(self) -> torch.Tensor:
+        return self._view("link_angular_velocity", self.state.link_angular_velocity)
+
+    @property
+    def applied_torque(self) -> torch.Tensor:
+        """(num_envs, num_dofs) explicit servo torque of the last substep, clamped to ±torque_limit (N·m)."""
+        return self._view("applied_torque", self.applied_torque_array)
+
+    @property
+    def projectile_transform(self) -> torch.Tensor:
+        """(num_envs, projectiles, 7): cube centre, then quaternion x, y, z, w."""
+        return self._view("projectile_transform", self.projectile_transform_array)
+
+    @property
+    def projectile_velocity(self) -> torch.Tensor:
+        """(num_envs, projectiles, 6): world linear, then world angular velocity."""
+        return self._view("projectile_velocity", self.projectile_velocity_array).view(self.num_envs, self.num_projectiles, 6)
+
+    @property
+    def projectile_active(self) -> torch.Tensor:
+        return self._view("projectile_active", self.projectile_active_array)
+
+    def contact_distance(self, kind: str = "ground") -> torch.Tensor:
+        """(num_envs, slots) signed distances (m, negative = penetration) of one kind of collision slot
+        ("ground", "self" or "projectile") at the poses the last substep started from."""
+        self._check_kind(kind)
+        return self._view("slot_distance", self.slot_distance)[:, self.slots.ranges[kind]]
+
+    def deepest_contact_distance(self, kind: str = "ground") -> torch.Tensor:
+        """(num_envs, slots) the least signed distance (m) each slot of one kind reached at the start of any
+        substep since `clear_deepest` (or since construction)."""
+        self._check_kind(kind)
+        return self._view("slot_deepest", self.slot_deepest)[:, self.slots.ranges[kind]]
+
+    def clear_deepest(self):
+        self.slot_deepest.fill_(contact_kernels.FAR)
+
+    def _check_kind(self, kind: str):
+        if not self.contacts:
+            raise ValueError("contact distances need a simulator with contacts=True")
+        if kind not in self.slots.ranges:
+            raise ValueError(f"unknown slot kind {kind!r}; expected one of {sorted(self.slots.ranges)}")
+
