@@ -1,4 +1,4 @@
-from setuptools import setup
+from setuptools import find_packages, setup
 
 # kernels/ and characters/ sit at the top level (the design card) but install inside warp_regail.
 setup(
@@ -6,7 +6,7 @@ setup(
     version="0.1.0",
     description="ReGAIL: agile physically simulated characters from a single reference motion, on NVIDIA Warp",
     python_requires=">=3.10",
-    packages=["warp_regail", "warp_regail.learn", "warp_regail.kernels", "warp_regail.characters"],
+    packages=find_packages(include=["warp_regail", "warp_regail.*"]) + ["warp_regail.kernels", "warp_regail.characters"],
     package_dir={
         "warp_regail": "warp_regail",
         "warp_regail.kernels": "kernels",

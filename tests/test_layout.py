@@ -92,3 +92,19 @@ def test_a_planted_violation_is_reported_with_its_file_line_and_import(tmp_path,
     path.write_text('"""A module planted to break the rules."""\n\n' + planted)
     found = violations([(str(path), f"warp_regail.{part}.planted", False)])
     assert len(found) == 1 and f"planted.py:3 imports {offending}" in found[0], found
+
+
+def test_an_install_outside_the_checkout_carries_every_module(tmp_path):
+    """pip's install of setup.py, imported away from the source tree: every module of the package is there."""
+    import subprocess
+    import sys
+
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", str(target), ROOT],
+                   check=True, capture_output=True)
+    missing = [module for _, module, _ in package_files()
+               if not (target / (module.replace(".", os.sep) + ".py")).exists()
+               and not (target / module.replace(".", os.sep) / "__init__.py").exists()]
+    assert missing == []
+    characters = target / "warp_regail" / "characters"
+    assert (characters / "humanoid.xml").exists() and (characters / "humanoid_walk.json").exists()
