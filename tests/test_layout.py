@@ -96,11 +96,15 @@ def test_a_planted_violation_is_reported_with_its_file_line_and_import(tmp_path,
 
 def test_an_install_outside_the_checkout_carries_every_module(tmp_path):
     """pip's install of setup.py, imported away from the source tree: every module of the package is there."""
+    import shutil
     import subprocess
     import sys
 
-    target = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", str(target), ROOT],
+    source, target = tmp_path / "source", tmp_path / "site"  # a copy: a build/ left in the checkout would hide omissions
+    for name in ("warp_regail", "kernels", "characters"):
+        shutil.copytree(os.path.join(ROOT, name), source / name, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(os.path.join(ROOT, "setup.py"), source / "setup.py")
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", "--target", str(target), str(source)],
                    check=True, capture_output=True)
     missing = [module for _, module, _ in package_files()
                if not (target / (module.replace(".", os.sep) + ".py")).exists()
