@@ -173,8 +173,10 @@ def command_bench(args) -> dict:
 
     if any(n < 1 for n in args.envs):
         raise _input_error(f"--envs must be positive, got {args.envs}")
-    runs = [bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts, terrain=args.terrain)
-            for envs in args.envs]
+    if args.block_dim is not None and not 1 <= args.block_dim <= 1024:
+        raise _input_error(f"--block-dim must be in [1, 1024], got {args.block_dim}")
+    runs = [bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts, terrain=args.terrain,
+                          block_dim=args.block_dim) for envs in args.envs]
     return {"benchmark": args.what, "runs": {str(run["envs"]): run for run in runs}}
 
 
@@ -286,6 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--seconds", type=float, default=2.0, help="timed seconds per run")
     bench.add_argument("--contacts", action="store_true", help="standing on the ground, with contacts and self-collision")
     bench.add_argument("--terrain", choices=["flat", "perlin"], default="flat", help="ground for --contacts")
+    bench.add_argument("--block-dim", type=int, default=None, help="threads per block of the simulator's launches (default: 32 on CUDA)")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=command_bench)
     return parser

@@ -135,6 +135,29 @@ def test_control_step_equals_its_substeps(device):
     assert np.allclose(stepped.link_transform.cpu().numpy(), substepped.link_transform.cpu().numpy(), atol=1e-5)
 
 
+def test_block_dim_changes_nothing_but_the_launch(device):
+    """A control step with contacts gives the same state with 7-thread blocks (the envs' last block partly
+    empty) as with the default; a block size outside CUDA's range is refused."""
+    character = load_character(CHARACTERS[0])
+    q, qd = random_state(character, np.random.default_rng(4), 9)
+    q[:, 2] = 0.9
+    rng = np.random.default_rng(5)
+    target = rng.uniform(character.dof_array("lower"), character.dof_array("upper"), (9, character.num_dofs))
+    gains = np.tile(character.dof_array("stiffness_max"), (9, 1)), np.tile(character.dof_array("damping_max"), (9, 1))
+    results = []
+    for block_dim in (None, 7):
+        simulator = Simulator(character, 9, device=device, contacts=True, block_dim=block_dim)
+        simulator.set_state(q, qd)
+        simulator.set_targets(target, *gains)
+        for _ in range(2):
+            simulator.step()
+        results.append(simulator.q.cpu().numpy())
+    assert simulator.block_dim == 7
+    assert np.all(np.isfinite(results[0])) and np.allclose(results[0], results[1], atol=1e-5)
+    with pytest.raises(ValueError, match="block_dim must be in"):
+        Simulator(character, 1, device=device, block_dim=2048)
+
+
 def test_fixed_gains_use_half_of_max(device):
     character = load_character(CHARACTERS[0])
     q, qd = random_state(character, np.random.default_rng(3), 2)

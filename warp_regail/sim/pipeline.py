@@ -27,7 +27,8 @@ SPECULATIVE_SPEED = 25.0  # m/s: slots approaching faster than this may cross th
 
 
 def launch(sim, kernel, dim, inputs, outputs=()):
-    return wp.launch(kernel, dim=dim, inputs=inputs, outputs=list(outputs), device=sim.device, record_cmd=True)
+    return wp.launch(kernel, dim=dim, inputs=inputs, outputs=list(outputs), device=sim.device, record_cmd=True,
+                     block_dim=sim.block_dim)
 
 
 def record_kinematics(sim) -> list:

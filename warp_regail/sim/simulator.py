@@ -33,6 +33,8 @@ MAX_CONTACTS = 48  # per env: fixed rows keep the step graph-capturable (a ragdo
 PROJECTILE_CONTACTS = 16  # more rows per cube
 JOINT_LIMIT_TOLERANCE = 0.05  # rad: what the joint-limit rows hold (pipeline.LIMIT_*)
 PGS_ITERATIONS = 20
+BLOCK_DIM_CUDA = 32  # threads per block on CUDA: ×2.25 over 256 at 4096 envs without contacts on an H100 (issue 13)
+BLOCK_DIM_DEFAULT = 256  # Warp's default (the only block size its CPU backend knows of)
 
 
 def _assign(destination: wp.array, value):
@@ -54,6 +56,8 @@ class Simulator(Oracle):
     `conserve_momentum` restores Newton's total momentum after each substep (integrate.momentum_projection);
     without it, and with servos off, a substep is exactly MuJoCo's integrator of the same θ.
     `projectiles` cubes per env (contacts only) are parked until set_projectiles throws them.
+    `block_dim` is the threads per block of every recorded launch; None: BLOCK_DIM_CUDA on CUDA (one thread
+    per env runs long, so small blocks spread the envs over more SMs), Warp's default on CPU.
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -62,7 +66,7 @@ class Simulator(Oracle):
                  pgs_iterations: int = PGS_ITERATIONS, contacts: bool = False, terrain: Terrain | None = None,
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float = CONTACT_TIME_CONSTANT, contact_margin: float = CONTACT_MARGIN,
-                 max_contacts: int | None = None, projectiles: int = 0):
+                 max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -84,6 +88,11 @@ class Simulator(Oracle):
         self.gravity = wp.vec3(*(character.gravity if gravity else (0.0, 0.0, 0.0)))
         self.model = Model.from_character(character, num_envs, device)
         self.device = self.model.device
+        if block_dim is not None and not 1 <= block_dim <= 1024:
+            raise ValueError(f"block_dim must be in [1, 1024], got {block_dim}")
+        if block_dim is None:
+            block_dim = BLOCK_DIM_CUDA if wp.get_device(self.device).is_cuda else BLOCK_DIM_DEFAULT
+        self.block_dim = int(block_dim)
         self.state = State.zeros(self.model)
         self.control = Control.zeros(self.model)
         n, dofs = num_envs, max(character.num_dofs, 1)

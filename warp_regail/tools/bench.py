@@ -42,13 +42,15 @@ def mujoco_rate(character, timestep: float, seconds: float, contacts: bool = Fal
 
 
 def bench_physics(character, device: str | None = None, envs: int = 1, seconds: float = 2.0, timestep: float = 1.0 / 240.0,
-                  substeps: int = 8, contacts: bool = False, terrain: str = "flat") -> dict:
+                  substeps: int = 8, contacts: bool = False, terrain: str = "flat", block_dim: int | None = None) -> dict:
     """Steady-state rates with servos at random targets and gains inside their ranges, gravity on;
-    with `contacts` the character starts standing on the ground (plane, or a Perlin heightfield)."""
+    with `contacts` the character starts standing on the ground (plane, or a Perlin heightfield).
+    `block_dim` is the Simulator's (None: its default for the device)."""
     if isinstance(character, str):
         character = load_character(character)
     field = Terrain(TerrainConfig(kind="perlin"), envs, device) if contacts and terrain == "perlin" else None
-    simulator = Simulator(character, envs, device=device, timestep=timestep, substeps=substeps, contacts=contacts, terrain=field)
+    simulator = Simulator(character, envs, device=device, timestep=timestep, substeps=substeps, contacts=contacts, terrain=field,
+                          block_dim=block_dim)
     if field is not None:
         q = np.tile(character.rest_q(), (envs, 1))
         q[:, 2] += field.surface(np.zeros((envs, 3)))[0] + 0.05
@@ -77,6 +79,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         "device": device,
         "device_name": wp.get_device(device).name,
         "envs": envs,
+        "block_dim": simulator.block_dim,
         "timestep_s": timestep,
         "substeps": substeps,
         "control_steps": steps,
@@ -99,9 +102,11 @@ def main():
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--contacts", action="store_true")
     parser.add_argument("--terrain", choices=["flat", "perlin"], default="flat")
+    parser.add_argument("--block-dim", type=int, default=None)
     args = parser.parse_args()
     for envs in args.envs:
-        print(json.dumps(bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts, terrain=args.terrain)))
+        print(json.dumps(bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts, terrain=args.terrain,
+                                       block_dim=args.block_dim)))
 
 
 if __name__ == "__main__":
