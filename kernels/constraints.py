@@ -40,7 +40,6 @@ def joint_limit_rows(
     impedance: float,
     # outputs: rows 0 .. num_dofs − 1, one per DOF, for the limit it is at or heading for
     limit_side: wp.array2d(dtype=int),
-    row_jacobian: wp.array3d(dtype=float),
     row_active: wp.array2d(dtype=int),
     row_reference_velocity: wp.array2d(dtype=float),
     row_impedance: wp.array2d(dtype=float),
@@ -74,8 +73,7 @@ def joint_limit_rows(
         reference = -gap / h
         if gap < 0.0:
             reference = (1.0 - h * b) * sign * qd[env, column] - h * k * impedance * gap
-        limit_side[env, i] = side
-        row_jacobian[env, i, column] = sign
+        limit_side[env, i] = side  # the row's Jacobian is side · e_column: kept as the side, not as a dense row
         row_active[env, i] = wp.where(side != 0, 1, 0)
         row_reference_velocity[env, i] = reference
         row_impedance[env, i] = impedance
@@ -104,102 +102,157 @@ def projectile_inverse_inertia(mass: float, size: float, column: int):
     return 6.0 / (mass * size * size)
 
 
+@wp.func
+def row_times(
+    env: int,
+    r: int,
+    num_limit_rows: int,
+    limit_side: wp.array2d(dtype=int),
+    row_jacobian: wp.array3d(dtype=float),
+    x: wp.array3d(dtype=float),
+    column: int,
+):
+    """J_r · x[:, column]: a limit row is ±e_(6+r), a contact row a dense row of row_jacobian."""
+    if r < num_limit_rows:
+        return float(limit_side[env, r]) * x[env, 6 + r, column]
+    value = float(0.0)
+    for i in range(row_jacobian.shape[2]):
+        value += row_jacobian[env, r - num_limit_rows, i] * x[env, i, column]
+    return value
+
+
+@wp.func
+def add_row(
+    env: int,
+    r: int,
+    scale: float,
+    num_limit_rows: int,
+    limit_side: wp.array2d(dtype=int),
+    row_jacobian: wp.array3d(dtype=float),
+    x: wp.array3d(dtype=float),
+):
+    """x[:, 0] += scale · J_rᵀ."""
+    if r < num_limit_rows:
+        x[env, 6 + r, 0] = x[env, 6 + r, 0] + scale * float(limit_side[env, r])
+    else:
+        for i in range(row_jacobian.shape[2]):
+            x[env, i, 0] = x[env, i, 0] + scale * row_jacobian[env, r - num_limit_rows, i]
+
+
+@wp.func
+def inverse_mass_solve(
+    env: int,
+    factor: wp.array3d(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    projectile_mass: wp.array2d(dtype=float),
+    projectile_size: wp.array2d(dtype=float),
+    x: wp.array3d(dtype=float),
+):
+    """x[:, 0] ← blockdiag(G, cubes' mass matrices)⁻¹ x[:, 0]: the character's columns by the LU of G,
+    the cubes' (which follow its nv) by their inverse masses."""
+    nv = factor.shape[1]
+    lu_solve(factor[env], dof_parent, x[env], 0)
+    for i in range(nv, x.shape[1]):
+        cube = (i - nv) // 6
+        x[env, i, 0] = x[env, i, 0] * projectile_inverse_inertia(projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
+
+
 @wp.kernel
 def constraint_response(
     dof_parent: wp.array(dtype=int),
     factor: wp.array3d(dtype=float),
-    row_jacobian: wp.array3d(dtype=float),
-    row_active: wp.array2d(dtype=int),
-    projectile_mass: wp.array2d(dtype=float),
-    projectile_size: wp.array2d(dtype=float),
-    # outputs (columns and entries of active rows only)
-    response: wp.array3d(dtype=float),
-    delassus: wp.array3d(dtype=float),
-):
-    """W_r = G⁻¹ J_rᵀ from the LU of the step matrix and the cubes' inverse masses (their columns follow
-    the character's nv), and the Delassus matrix A = J W."""
-    env = wp.tid()
-    nv = factor.shape[1]
-    columns = row_jacobian.shape[2]
-    rows = row_jacobian.shape[1]
-    for r in range(rows):
-        if row_active[env, r] != 0:
-            for i in range(columns):
-                response[env, i, r] = row_jacobian[env, r, i]
-            lu_solve(factor[env], dof_parent, response[env], r)
-            for i in range(nv, columns):
-                cube = (i - nv) // 6
-                response[env, i, r] = response[env, i, r] * projectile_inverse_inertia(
-                    projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
-    for r in range(rows):
-        if row_active[env, r] != 0:
-            for s in range(rows):
-                if row_active[env, s] != 0:
-                    value = float(0.0)
-                    for i in range(columns):
-                        value += row_jacobian[env, s, i] * response[env, i, r]
-                    delassus[env, s, r] = value
-
-
-@wp.kernel
-def constrained_velocity(
-    free_velocity: wp.array2d(dtype=float),
-    row_active: wp.array2d(dtype=int),
-    row_impulse: wp.array2d(dtype=float),
-    response: wp.array3d(dtype=float),
-    # output
-    velocity: wp.array2d(dtype=float),
-):
-    """v⁺ = v_free + Σ_active W_r λ_r."""
-    env, v = wp.tid()
-    value = free_velocity[env, v]
-    for r in range(row_impulse.shape[1]):
-        if row_active[env, r] != 0:
-            value += response[env, v, r] * row_impulse[env, r]
-    velocity[env, v] = value
-
-
-@wp.kernel
-def projected_gauss_seidel(
-    free_velocity: wp.array2d(dtype=float),
+    free_velocity: wp.array3d(dtype=float),
+    limit_side: wp.array2d(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
     row_active: wp.array2d(dtype=int),
     row_reference_velocity: wp.array2d(dtype=float),
-    row_impedance: wp.array2d(dtype=float),
-    delassus: wp.array3d(dtype=float),
-    iterations: int,
+    projectile_mass: wp.array2d(dtype=float),
+    projectile_size: wp.array2d(dtype=float),
     num_limit_rows: int,
-    friction: float,
-    # scratch and output (row_impulse holds the warm start on entry)
+    # scratch and outputs, over the active rows only, in the order gathered
+    response: wp.array3d(dtype=float),
     row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
     row_bias: wp.array2d(dtype=float),
-    row_impulse: wp.array2d(dtype=float),
+    delassus: wp.array2d(dtype=float),
 ):
-    """Gauss–Seidel sweeps over the active rows (gathered first). Limit impulses are projected onto λ ≥ 0;
-    a contact's normal impulse onto λ_n ≥ 0 and then its two friction impulses onto the disk
-    |λ_t| ≤ μ λ_n (Coulomb)."""
+    """Gathers the active rows (row_index[:row_count]) and builds, for those only, their biases
+    J v_free − v_ref and the Delassus matrix A = J G⁻¹ Jᵀ, packed n × n (A[a, c] at a·n + c), one response
+    column G⁻¹ J_cᵀ at a time in `response` (a (num_envs, columns, 1) scratch)."""
     env = wp.tid()
-    nv = free_velocity.shape[1]
     n = int(0)
     for r in range(row_active.shape[1]):
         if row_active[env, r] != 0:
             row_index[env, n] = r
             n += 1
-            bias = -row_reference_velocity[env, r]
-            for j in range(nv):
-                bias += row_jacobian[env, r, j] * free_velocity[env, j]
-            row_bias[env, r] = bias
+    row_count[env] = n
+    for c in range(n):
+        r = row_index[env, c]
+        row_bias[env, c] = row_times(env, r, num_limit_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
+        for i in range(response.shape[1]):
+            response[env, i, 0] = 0.0
+        add_row(env, r, 1.0, num_limit_rows, limit_side, row_jacobian, response)
+        inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, response)
+        for a in range(n):
+            delassus[env, a * n + c] = row_times(env, row_index[env, a], num_limit_rows, limit_side, row_jacobian, response, 0)
+
+
+@wp.kernel
+def constrained_velocity(
+    dof_parent: wp.array(dtype=int),
+    factor: wp.array3d(dtype=float),
+    free_velocity: wp.array2d(dtype=float),
+    limit_side: wp.array2d(dtype=int),
+    row_jacobian: wp.array3d(dtype=float),
+    row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
+    row_impulse: wp.array2d(dtype=float),
+    projectile_mass: wp.array2d(dtype=float),
+    projectile_size: wp.array2d(dtype=float),
+    num_limit_rows: int,
+    # output: the (num_envs, columns, 1) view of the velocity
+    velocity: wp.array3d(dtype=float),
+):
+    """v⁺ = v_free + G⁻¹ (Jᵀ λ): one solve of the summed impulses, not one per row."""
+    env = wp.tid()
+    for i in range(velocity.shape[1]):
+        velocity[env, i, 0] = 0.0
+    for a in range(row_count[env]):
+        r = row_index[env, a]
+        add_row(env, r, row_impulse[env, r], num_limit_rows, limit_side, row_jacobian, velocity)
+    inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, velocity)
+    for i in range(velocity.shape[1]):
+        velocity[env, i, 0] = velocity[env, i, 0] + free_velocity[env, i]
+
+
+@wp.kernel
+def projected_gauss_seidel(
+    row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
+    row_bias: wp.array2d(dtype=float),
+    row_impedance: wp.array2d(dtype=float),
+    delassus: wp.array2d(dtype=float),
+    iterations: int,
+    num_limit_rows: int,
+    friction: float,
+    # in/out: the warm start on entry
+    row_impulse: wp.array2d(dtype=float),
+):
+    """Gauss–Seidel sweeps over the active rows (gathered by constraint_response). Limit impulses are
+    projected onto λ ≥ 0; a contact's normal impulse onto λ_n ≥ 0 and then its two friction impulses onto
+    the disk |λ_t| ≤ μ λ_n (Coulomb)."""
+    env = wp.tid()
+    n = row_count[env]
     for iteration in range(iterations):
         for a in range(n):
             r = row_index[env, a]
-            diagonal = delassus[env, r, r]
+            diagonal = delassus[env, a * n + a]
             impedance = row_impedance[env, r]
             regulariser = (1.0 - impedance) / impedance * diagonal
             impulse = row_impulse[env, r]
-            residual = row_bias[env, r] + regulariser * impulse
+            residual = row_bias[env, a] + regulariser * impulse
             for c in range(n):
-                s = row_index[env, c]
-                residual += delassus[env, r, s] * row_impulse[env, s]
+                residual += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
             updated = impulse - residual / (diagonal + regulariser)
             slot = (r - num_limit_rows) % 3
             if r < num_limit_rows:
@@ -415,8 +468,9 @@ def contact_rows(
             wanted = (phase == 0 and distance < 0.0) or (phase == 1 and distance >= 0.0 and distance < reach)
             if wanted and count < capacity:
                 first = num_limit_rows + 3 * count
+                jacobian_row = 3 * count  # row_jacobian holds the contact rows only
                 normal = slot_normal[env, slot]
-                contact_jacobian(env, first, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
+                contact_jacobian(env, jacobian_row, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
                                  link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform,
                                  row_jacobian)
                 # A point on a limb swinging at tens of rad/s follows an arc, not its tangent: within one step its
@@ -429,15 +483,15 @@ def contact_rows(
                                                                       link_transform, link_spatial_velocity, link_bias_acceleration,
                                                                       projectile_transform, projectile_velocity))
                 bend = 0.5 * h * wp.min(bending, 0.0)  # only arcs curving in: one curving out never loosens a row
-                predicted = distance + h * (row_dot(row_jacobian[env], first, free_velocity[env], 0) + bend)
+                predicted = distance + h * (row_dot(row_jacobian[env], jacobian_row, free_velocity[env], 0) + bend)
                 if distance < margin or predicted < margin:
                     t1, t2 = tangent_basis(normal)
                     for r in range(1, 3):
-                        contact_jacobian(env, first + r, slot, wp.where(r == 1, t1, t2), body_a, body_b, slot_point_a,
+                        contact_jacobian(env, jacobian_row + r, slot, wp.where(r == 1, t1, t2), body_a, body_b, slot_point_a,
                                          slot_point_b, link_parent, link_dof_start, link_dof_count, link_transform,
                                          joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
-                    normal_velocity = row_dot(row_jacobian[env], first, qd[env], 0) + row_dot(
-                        row_jacobian[env], first, projectile_velocity[env], nv)
+                    normal_velocity = row_dot(row_jacobian[env], jacobian_row, qd[env], 0) + row_dot(
+                        row_jacobian[env], jacobian_row, projectile_velocity[env], nv)
                     # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.
                     reference = -distance / h - bend
                     if distance < 0.0:

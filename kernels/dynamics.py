@@ -383,9 +383,13 @@ def implicit_factor_solve(
     env = wp.tid()
     nv = H.shape[1]
     for i in range(nv):
-        for j in range(nv):
+        # Only the tree's structural entries (i with itself and its ancestors): the factor reads no others.
+        factor[env, i, i] = H[env, i, i] + coriolis_step * D[env, i, i] + inertia_diagonal[env, i]
+        j = dof_parent[i]
+        while j >= 0:
             factor[env, i, j] = H[env, i, j] + coriolis_step * D[env, i, j]
-        factor[env, i, i] = factor[env, i, i] + inertia_diagonal[env, i]
+            factor[env, j, i] = H[env, j, i] + coriolis_step * D[env, j, i]
+            j = dof_parent[j]
         free_velocity[env, i, 0] = rhs[env, i]
     lu_factor(factor[env], dof_parent)
     lu_solve(factor[env], dof_parent, free_velocity[env], 0)

@@ -262,18 +262,16 @@ def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sw
     delassus = np.array([[0.872, -1.028, -0.217], [-0.994, 1.973, 0.0], [-0.219, 0.0, 1.508]])
     free_velocity = np.array([-2.478, 8.0, 0.0])
     impedance, friction = 0.98, 1.0
-    arrays = dict(
-        free_velocity=wp.array(free_velocity[None].astype(np.float32), dtype=float, device=device),
-        row_jacobian=wp.array(np.eye(3)[None].astype(np.float32), dtype=float, device=device),
-        row_active=wp.array(np.ones((1, 3), np.int32), dtype=int, device=device),
-        row_reference_velocity=wp.zeros((1, 3), dtype=float, device=device),
+    arrays = dict(  # J = I and v_ref = 0: the bias J v_free − v_ref is the free velocity
+        row_index=wp.array(np.arange(3)[None].astype(np.int32), dtype=int, device=device),
+        row_count=wp.array([3], dtype=int, device=device),
+        row_bias=wp.array(free_velocity[None].astype(np.float32), dtype=float, device=device),
         row_impedance=wp.array(np.full((1, 3), impedance, np.float32), dtype=float, device=device),
-        delassus=wp.array(delassus[None].astype(np.float32), dtype=float, device=device),
+        delassus=wp.array(delassus.reshape(1, 9).astype(np.float32), dtype=float, device=device),
     )
     impulse = wp.zeros((1, 3), dtype=float, device=device)
     wp.launch(constraints.projected_gauss_seidel, dim=1, device=device,
-              inputs=list(arrays.values()) + [iterations, 0, friction],
-              outputs=[wp.zeros((1, 3), dtype=int, device=device), wp.zeros((1, 3), dtype=float, device=device), impulse])
+              inputs=list(arrays.values()) + [iterations, 0, friction], outputs=[impulse])
     normal, *tangent = impulse.numpy()[0].astype(np.float64)
     velocity = free_velocity + delassus @ np.array([normal, *tangent])
     softness = (1.0 - impedance) / impedance * delassus[0, 0] * normal
@@ -308,3 +306,52 @@ def test_deepest_distance_keeps_a_nan(device):
     wp.launch(contact_kernels.track_deepest, dim=(1, 3), inputs=[distance], outputs=[deepest], device=device)
     result = deepest.numpy()[0]
     assert np.isnan(result[0]) and result[1] == np.float32(0.2) and result[2] == np.float32(-0.1)
+
+
+def test_compact_solve_is_the_dense_solve_over_the_active_rows(device):
+    """The solve gathers the active rows and never forms G⁻¹Jᵀ: its packed Delassus matrix must be
+    J M⁻¹ Jᵀ and its velocity v_free + M⁻¹ Jᵀ λ (M = G for the character, the cubes' mass matrices after
+    it), both rebuilt densely in float64 from the step's H, ∂C/∂qd, servo diagonal and rows, on low random
+    states with limits driven past, ground and self contacts, and cubes lying on the ground."""
+    character = load_character("humanoid")
+    envs, rng = 6, np.random.default_rng(11)
+    q, qd = random_state(character, rng, envs)
+    q[:, 2] = rng.uniform(0.15, 0.4, envs)
+    sim = Simulator(character, envs, device, contacts=True, projectiles=1)
+    sim.set_state(q, 0.5 * qd)
+    size = rng.uniform(0.1, 0.3, envs)
+    centre = np.stack([q[:, 0] + 0.2, q[:, 1], 0.5 * size - 0.003], axis=1)  # 3 mm into the ground
+    sim.set_projectiles(centre[:, None], np.zeros((envs, 1, 3)), size[:, None], rng.uniform(1, 10, (envs, 1)))
+    lower, upper = character.dof_array("lower"), character.dof_array("upper")
+    sim.set_targets(np.where(rng.integers(0, 2, (envs, character.num_dofs)) == 1, upper + 1.0, lower - 1.0),
+                    np.tile(character.dof_array("stiffness_max"), (envs, 1)), np.tile(character.dof_array("damping_max"), (envs, 1)))
+    for _ in range(3):
+        sim.substep()
+    nv, limit_rows, h = character.nv, sim.num_limit_rows, sim.timestep
+    H, D = sim.state.mass_matrix.numpy().astype(np.float64), sim.state.bias_velocity_derivative.numpy().astype(np.float64)
+    diagonal, side = sim.inertia_diagonal.numpy().astype(np.float64), sim.limit_side.numpy()
+    contact_jacobian, active = sim.row_jacobian.numpy().astype(np.float64), sim.row_active.numpy()
+    index, count = sim.row_index.numpy(), sim.row_count.numpy()
+    delassus, impulse = sim.delassus.numpy().astype(np.float64), sim.row_impulse.numpy().astype(np.float64)
+    free, velocity = sim.free_velocity.numpy().astype(np.float64), sim.velocity.numpy().astype(np.float64)
+    kinds = np.zeros(3, int)  # limit rows, contact rows, contact rows touching a cube's columns
+    for env in range(envs):
+        rows = np.flatnonzero(active[env])
+        assert count[env] == len(rows) and np.array_equal(index[env, :count[env]], rows)
+        mass = np.zeros((nv + 6, nv + 6))
+        mass[:nv, :nv] = H[env] + sim.implicit_coriolis * h * D[env] + np.diag(diagonal[env])
+        m, s = sim.projectile_mass.numpy()[env, 0], size[env]
+        mass[nv:, nv:] = np.diag([m, m, m] + [m * s * s / 6.0] * 3)
+        J = np.zeros((len(rows), nv + 6))
+        for a, r in enumerate(rows):
+            if r < limit_rows:
+                J[a, 6 + r] = side[env, r]
+            else:
+                J[a] = contact_jacobian[env, r - limit_rows]
+        kinds += [np.sum(rows < limit_rows), np.sum(rows >= limit_rows), np.sum(np.abs(J[:, nv:]).sum(axis=1) > 0)]
+        expected = J @ np.linalg.solve(mass, J.T)
+        n = len(rows)
+        assert np.abs(delassus[env, :n * n].reshape(n, n) - expected).max() <= 1e-3 * np.abs(expected).max()
+        expected_velocity = free[env] + np.linalg.solve(mass, J.T @ impulse[env, rows])
+        assert np.abs(velocity[env] - expected_velocity).max() <= 1e-4 * max(1.0, np.abs(expected_velocity).max())
+    assert kinds[0] > 0 and kinds[1] >= 3 * envs and kinds[2] > 0  # the test means something: every kind of row was solved

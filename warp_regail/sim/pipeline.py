@@ -95,19 +95,21 @@ def record_substep(sim) -> list:
                 launches.append(launch(sim, constraints.joint_limit_rows, n,
                                        [s.q, s.qd, predicted, refine, m.dof_lower, m.dof_upper, h, sim.limit_time_constant,
                                        LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
-                                       [sim.limit_side, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
-                                       sim.row_impedance, sim.row_impulse]))
+                                       [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
+                                       sim.row_impulse]))
             launches += [
                 launch(sim, constraints.constraint_response, n,
-                       [m.dof_parent, sim.factor, sim.row_jacobian, sim.row_active, sim.projectile_mass,
-                       sim.projectile_size],
-                       [sim.response, sim.delassus]),
+                       [m.dof_parent, sim.factor, sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
+                       sim.row_reference_velocity, sim.projectile_mass, sim.projectile_size, sim.num_limit_rows],
+                       [sim.response, sim.row_index, sim.row_count, sim.row_bias, sim.delassus]),
                 launch(sim, constraints.projected_gauss_seidel, n,
-                       [sim.free_velocity, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
-                       sim.row_impedance, sim.delassus, sim.pgs_iterations, sim.num_limit_rows, sim.friction],
-                       [sim.row_index, sim.row_bias, sim.row_impulse]),
-                launch(sim, constraints.constrained_velocity, (n, sim.velocity.shape[1]),
-                       [sim.free_velocity, sim.row_active, sim.row_impulse, sim.response], [sim.velocity]),
+                       [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
+                       sim.num_limit_rows, sim.friction],
+                       [sim.row_impulse]),
+                launch(sim, constraints.constrained_velocity, n,
+                       [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
+                       sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_limit_rows],
+                       [sim._velocity_column]),
             ]
         velocity = sim.velocity
     if sim.contacts:

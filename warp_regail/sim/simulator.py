@@ -112,7 +112,7 @@ class Simulator(Oracle):
         self.ground_normal, self.ground_offset = wp.vec3(*(normal / np.linalg.norm(normal))), float(ground_offset)
         self.terrain = terrain
         self.num_limit_rows = dofs  # one joint-limit row per DOF, then three rows (normal, two friction) per contact
-        self._allocate_solver(dofs + (3 * max_contacts if contacts else 0))
+        self._allocate_solver(dofs, 3 * max_contacts if contacts else 0)
         if contacts:
             self._allocate_contacts(max_contacts, self_collision)
         if fixed_gains:
@@ -133,8 +133,9 @@ class Simulator(Oracle):
     def _zeros(self, shape, dtype=float) -> wp.array:
         return wp.zeros(shape, dtype=dtype, device=self.device)
 
-    def _allocate_solver(self, rows: int):
-        """Servo, factor and constraint-row scratch; the velocity columns are the character's nv, then 6 per cube."""
+    def _allocate_solver(self, limit_rows: int, contact_rows: int):
+        """Servo, factor and constraint-row scratch; the velocity columns are the character's nv, then 6 per cube.
+        Rows are the limit rows (one per DOF), then the contact rows; only the contact rows have dense Jacobians."""
         n, nv, dofs, k = self.num_envs, self.character.nv, max(self.character.num_dofs, 1), self.num_projectiles
         columns = nv + 6 * k
         zeros = self._zeros
@@ -146,15 +147,18 @@ class Simulator(Oracle):
         self._free_velocity_column = self.free_velocity.reshape((n, columns, 1))  # the solve works on a column
         self.velocity = zeros((n, columns))
         self.limit_side = zeros((n, dofs), int)
-        self.row_jacobian = zeros((n, rows, columns))
+        self._velocity_column = self.velocity.reshape((n, columns, 1))
+        rows = limit_rows + contact_rows
+        self.row_jacobian = zeros((n, max(contact_rows, 1), columns))
         self.row_active = zeros((n, rows), int)
         self.row_reference_velocity = zeros((n, rows))
         self.row_impedance = zeros((n, rows))
         self.row_impulse = zeros((n, rows))
-        self.row_index = zeros((n, rows), int)
+        self.row_index = zeros((n, rows), int)  # the active rows, gathered once per solve, and their count
+        self.row_count = zeros(n, int)
         self.row_bias = zeros((n, rows))
-        self.response = zeros((n, columns, rows))
-        self.delassus = zeros((n, rows, rows))
+        self.response = zeros((n, columns, 1))
+        self.delassus = zeros((n, rows * rows))  # packed row_count × row_count
         self.target_momentum = zeros(n, wp.spatial_vector)
         self.projectile_transform_array = wp.array(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, k, 1)).astype(np.float32),
                                                    dtype=wp.transform, device=self.device)
