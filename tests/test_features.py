@@ -153,11 +153,12 @@ def test_goal_deviation_and_rewards_match_numpy_reference(name, device):
         expected = np.concatenate([velocity - target, [1.0, 0.0] - facing, head_direction - gaze, hand_local - goals["hand"][i]])
         assert np.abs(deviation[i] - expected).max() <= 1e-5 * max(1.0, np.abs(expected).max())
         if np.dot(target, target) > 1e-6:
-            r_v = min(np.dot(velocity, target) / np.dot(target, target), 1.0)
+            r_v = np.clip(np.dot(velocity, target) / np.dot(target, target), 0.0, 1.0)
         else:
             r_v = 1.0 - min(np.linalg.norm(velocity), 1.0)
-        r_h = np.linalg.norm(previous_hand[i] - previous_target[i]) - np.linalg.norm(hand_local - previous_target[i])
-        expected_rewards = [r_v, facing[0], np.dot(head_direction, gaze), r_h]
+        progress = np.linalg.norm(previous_hand[i] - previous_target[i]) - np.linalg.norm(hand_local - previous_target[i])
+        r_h = np.clip(progress / 0.05, 0.0, 1.0)  # 5 cm per control step earns the full reward
+        expected_rewards = [r_v, 0.5 + 0.5 * facing[0], 0.5 + 0.5 * np.dot(head_direction, gaze), r_h]
         assert np.abs(rewards[i] - expected_rewards).max() <= 1e-4
 
 

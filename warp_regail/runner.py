@@ -108,6 +108,7 @@ class Runner:
         """One rollout and one update; returns scalars for logging."""
         c, env, storage = self.config, self.env, self.storage
         start = time.perf_counter()
+        env.schedule.samples = self.samples  # where the goal curriculum stands
         terms, falls = [], []
         for _ in range(c.train.rollout_steps):
             act = self.actor_critic.act(self.observations)

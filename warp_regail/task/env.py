@@ -117,37 +117,37 @@ class Env:
 
     # -- reset and step
     def reset(self) -> dict:
-        everyone = torch.ones(self.settings.num_envs, dtype=torch.bool, device=self.torch_device)
-        self._reset(everyone)
-        self.schedule.update(self.dt, force=True)
+        self._reset(torch.ones(self.settings.num_envs, dtype=torch.bool, device=self.torch_device))
         self.observe()
         return self.observations()
 
     def _reset(self, done: torch.Tensor):
-        """Reference state initialisation: a random clip frame at a random heading, on the ground."""
-        index = done.nonzero().squeeze(1)
-        if index.numel() == 0:
-            return
-        count = index.numel()
-        frame = torch.randint(0, self.clip_q.shape[0], (count,), device=self.torch_device, generator=self.generator)
-        heading = torch.rand(count, device=self.torch_device, generator=self.generator) * (2 * math.pi)
-        q, qd = self.clip_q[frame].clone(), self.clip_qd[frame].clone()
+        """Reference state initialisation of the envs flagged in `done`: a random clip frame at a random
+        heading, on the ground, with first goals that agree with it. Masked writes on the device: no
+        host synchronisation, so the step stays asynchronous on CUDA (a draw is made for every env)."""
+        n = self.settings.num_envs
+        frame = torch.randint(0, self.clip_q.shape[0], (n,), device=self.torch_device, generator=self.generator)
+        heading = torch.rand(n, device=self.torch_device, generator=self.generator) * (2 * math.pi)
+        q, qd = self.clip_q[frame], self.clip_qd[frame].clone()
         cos, sin = torch.cos(heading), torch.sin(heading)
-        q[:, 0:2] = 0.0  # every episode starts at the env's origin, where its terrain tile begins
-        q[:, 2] += self.ground_height[index]
         half_cos, half_sin = torch.cos(heading / 2), torch.sin(heading / 2)
-        w, qx, qy, qz = q[:, 3].clone(), q[:, 4].clone(), q[:, 5].clone(), q[:, 6].clone()
-        q[:, 3] = half_cos * w - half_sin * qz  # yaw ⊗ root orientation
-        q[:, 4] = half_cos * qx - half_sin * qy
-        q[:, 5] = half_cos * qy + half_sin * qx
-        q[:, 6] = half_cos * qz + half_sin * w
+        w, qx, qy, qz = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
+        # every episode starts at the env's origin, where its terrain tile begins; yaw ⊗ root orientation
+        root = torch.stack([torch.zeros_like(w), torch.zeros_like(w), q[:, 2] + self.ground_height,
+                            half_cos * w - half_sin * qz, half_cos * qx - half_sin * qy,
+                            half_cos * qy + half_sin * qx, half_cos * qz + half_sin * w], dim=1)
+        q = torch.cat([root, q[:, 7:]], dim=1)
         vx, vy = qd[:, 0].clone(), qd[:, 1].clone()
         qd[:, 0], qd[:, 1] = cos * vx - sin * vy, sin * vx + cos * vy  # the body-frame angular velocity is unchanged
-        self.q[index] = q
-        self.qd[index] = qd
-        self.time[index] = 0.0
-        self.sim.reset_envs(wp.from_torch(done.to(torch.int32).contiguous()))
-        self.features.torch("first_step")[index] = 1  # eq. 4 has no previous frame yet
+        mask = done[:, None]
+        self.q.copy_(torch.where(mask, q, self.q))
+        self.qd.copy_(torch.where(mask, qd, self.qd))
+        self.time.masked_fill_(done, 0.0)
+        first_step = self.features.torch("first_step")
+        first_step.copy_(torch.where(done, torch.ones_like(first_step), first_step))  # eq. 4 has no previous frame yet
+        reset = wp.from_torch(done.to(torch.int32))
+        self.sim.reset_envs(reset)
+        self.schedule.reset(reset, self.sim.state, self.character)
 
     def observe(self):
         self.features.compute(self.sim.state)
@@ -179,7 +179,7 @@ class Env:
         info = {"final_critic": self.features.torch("critic").clone(),
                 "final_discriminator": self.features.torch("discriminator").clone(),
                 "reward_terms": terms.clone(), "episode_seconds": self.time.clone()}
-        self.schedule.update(self.dt)
+        self.schedule.update(self.dt, self.sim.state.link_transform)
         self._reset(terminated | truncated)
         self.observe()
         return self.observations(), rewards, terminated, truncated, info
