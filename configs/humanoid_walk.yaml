@@ -17,7 +17,11 @@ env:
 task:
   name: walk                        # ReGAIL §5.1
   goals:
-    speed: [0.0, 2.0]               # [inferred] ReGAIL gives no range: standing to about twice the clip's speed (m/s)
+    speed: [0.6, 1.6]               # [inferred] around the clip's 1.36 m/s first (issue 14): goals it can follow by imitation
+    turn_deg: 45.0                  # [inferred] new directions within ±45° of the heading first: turns, not U-turns
+    curriculum_samples: 20000000    # [inferred] then widen linearly over 20M samples (ReGAIL §6 trains 50M) ...
+    final_speed: [0.3, 1.8]         # [inferred] ... to slow and fast walks (standing is not in the walk clip) ...
+    final_turn_deg: 180.0           # ReGAIL §5.1: ... and any direction, backward included
     facing_offsets_deg: [0.0]       # ReGAIL §5.2: the walk task faces where it goes; add 90, -90, 180 for facing
     gaze_cone_deg: 45.0             # [inferred] tasks.py default; ReGAIL §5.3 gives no cone (unused without gaze)
     reach_low: [0.15, -0.45, -0.25] # [inferred] tasks.py default, heading frame from the root (m); ReGAIL §5.4 gives none
@@ -35,7 +39,8 @@ task:
   w_gail: 1.0                       # ML-Agents GAIL strength 1.0 (§2.2); = ASE disc_reward_w 0.5 × disc_reward_scale 2 (§1.1, §1.2)
   w_task: 0.5                       # ASE task_reward_w 0.5, MimicKit 0.5 for tasks (§1.2, §1.3); ReGAIL Fig. 8 uses both rewards
   fall_fraction: 0.7                # ReGAIL eq. 5: fall when h < 0.7 h_max
-  fall_penalty: 1.0                 # [inferred] ReGAIL §5.5 "a negative reward" without a value; the termination costs more
+  fall_penalty: 0.0                 # AMP/MimicKit: termination is the penalty, as every reward is >= 0 (r_D, r_v, r_d, r_h in [0, 1];
+                                    # kernels/rewards.py): eq. 2 clamped at 0, since unclamped r_v averaged −0.88 and made falling optimal (issue 14)
 
 networks:
   policy_hidden: [512, 512, 512]    # ReGAIL §6: "3 hidden layers of 512 neurons"
@@ -66,6 +71,9 @@ ppo:
   max_grad_norm: 1.0                # learner.md §5.1 (IGE grad_norm 1.0, there never applied)
   normalize_advantage: true         # IGE normalize_advantage, MimicKit (§1.1, §1.3)
   advantage_clip: 4.0               # MimicKit norm_adv_clip (§1.3)
+  desired_kl: 0.01                  # rsl_rl adaptive schedule desired_kl 0.01 (issue 14: KL 4.2 without control)
+  max_kl: 0.03                      # SB3 target_kl stop at 1.5 × its target; here 3 × desired_kl since the rate adapts too
+  learning_rate_range: [1.0e-6, 1.0e-2]  # rsl_rl clamps to [1e-5, 1e-2]; issue 14 measured KL 0.017 at 1e-5 on the CPU
 
 gail:
   learning_rate: 5.0e-5             # IGE's effective discriminator rate, one Adam at 5e-5 (§1.1, §5.1)
@@ -77,6 +85,7 @@ gail:
   replay_capacity: 200000           # ASE amp_replay_buffer_size, MimicKit disc_buffer_size (§1.2, §1.3); IGE 1e6
   replay_samples_per_iteration: 1000  # MimicKit disc_replay_samples (§1.3)
   normalize_with_expert: true       # IGE and MimicKit fit disc-obs stats to agent and demo samples (§1.1, §1.3)
+  max_accuracy: 0.9                 # [inferred] issue 14: 100 % accuracy in 5 iterations left r_D ≈ 0; skip steps above 90 %
 
 train:
   rollout_steps: 32                 # ASE horizon_length, MimicKit steps_per_iter (§1.2, §1.3)

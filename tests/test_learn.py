@@ -230,10 +230,45 @@ def test_bounds_loss_pushes_the_action_mean_back_into_the_box():
     ppo = PPO(actor_critic, config.ppo)
     storage = RolloutStorage(8, 4, {"policy": 3, "critic": 3, "discriminator": 1}, 2, "cpu")
     storage.policy.normal_()
+    storage.actions.copy_(torch.tensor([2.0, -2.0]))  # the actions the policy's mean takes, and their log-probabilities:
+    storage.log_probs.copy_(actor_critic.policy.distribution(storage.policy).log_prob(storage.actions).sum(-1).detach())
     statistics = ppo.update(storage)  # zero rewards, so zero advantages: only the bounds loss moves the policy
     assert statistics["bounds_loss"] == pytest.approx(2.0)  # (2 − 1)² + (−1 + 2)²
     mean = actor_critic.mean_action({"policy": storage.policy.view(-1, 3)})
     assert mean[:, 0].max() < 2.0 and mean[:, 1].min() > -2.0
+
+
+def kl_after_one_update(*overrides):
+    """One PPO update on a fixed rollout of a point-mass batch at a large rate; returns the PPO, its
+    statistics and the mean KL(old || new) of the policy on that batch, in closed form (Gaussians)."""
+    torch.manual_seed(0)
+    config = small_config("networks.std_type=learned", "networks.action_std=0.5", "ppo.learning_rate=0.05",
+                          "ppo.epochs=8", "ppo.num_minibatches=4", "ppo.learning_rate_range=[1.0e-6, 0.05]",
+                          "ppo.clip=10.0", *overrides)  # a ratio clip that does not hold the step: the KL control must
+    actor_critic = ActorCritic(4, 4, 2, config.networks, config.normalizer)
+    ppo = PPO(actor_critic, config.ppo)
+    env, storage = PointMass(64, 0), RolloutStorage(16, 64, {"policy": 4, "critic": 4, "discriminator": 4}, 2, "cpu")
+    observations = env.observations()
+    for _ in range(16):
+        act = actor_critic.act(observations)
+        observations, reward, terminated, truncated, final, _ = env.step(act["actions"])
+        storage.add(**act, discriminator=final["discriminator"], task_rewards=reward, terminated=terminated,
+                    truncated=truncated, next_values=actor_critic.value(final["critic"]))
+    storage.rewards.copy_(storage.task_rewards)
+    old = actor_critic.policy.distribution(storage.policy)
+    old = torch.distributions.Normal(old.mean.detach(), old.stddev.detach())
+    statistics = ppo.update(storage)
+    new = actor_critic.policy.distribution(storage.policy)
+    return ppo, statistics, torch.distributions.kl_divergence(old, new).sum(-1).mean().item()
+
+
+def test_kl_control_lowers_the_rate_and_stops_an_oversized_update():
+    ppo, statistics, kl = kl_after_one_update()
+    _, _, uncontrolled = kl_after_one_update("ppo.max_kl=1.0e9", "ppo.learning_rate_range=[0.05, 0.05]")
+    assert uncontrolled > 10 * ppo.config.max_kl  # 0.05 for 32 steps, unclipped, is an oversized update ...
+    assert ppo.learning_rate.item() < 0.05 / 1.5  # ... the rate came down ...
+    assert statistics["policy_steps"] < 1.0  # ... the policy stopped stepping once past max_kl ...
+    assert kl < uncontrolled / 5  # ... and the policy stayed far nearer its old self (the first steps overshoot already)
 
 
 # --- discriminator ------------------------------------------------------------------------------

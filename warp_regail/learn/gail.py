@@ -21,7 +21,7 @@ from .normalizer import Normalizer, NormalizerConfig
 # r_D = −log(max(1 − sigmoid(D), 1e-4)): IsaacGymEnvs `_calc_disc_rewards` (and MimicKit); ML-Agents'
 # GAIL reward −log(1 − D) is the same form. Written as softplus(D) capped at −log(1e-4) ≈ 9.21.
 REWARD_MAX = -math.log(1e-4)
-STATISTICS = ("loss", "bce", "grad_penalty", "agent_accuracy", "expert_accuracy", "agent_logit", "expert_logit")
+STATISTICS = ("loss", "bce", "grad_penalty", "agent_accuracy", "expert_accuracy", "agent_logit", "expert_logit", "steps_taken")
 
 
 @dataclass
@@ -35,6 +35,7 @@ class GAILConfig:
     replay_capacity: int  # agent samples kept (FIFO)
     replay_samples_per_iteration: int  # once the buffer is full, this many random new samples enter per iteration
     normalize_with_expert: bool  # fit the normaliser to agent + expert samples (else agent only; never expert only)
+    max_accuracy: float  # a step whose minibatch the discriminator already classifies this well is skipped: r_D stays graded
 
     def __post_init__(self):
         if min(self.steps_per_iteration, self.minibatch_size, self.replay_capacity) < 1:
@@ -88,7 +89,9 @@ class GAIL:
         self.config = config
         self.discriminator = Discriminator(obs_size, networks).to(device)
         self.normalizer = Normalizer(obs_size, normalizer).to(device)
-        self.optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=config.learning_rate)
+        # a tensor rate that a winning discriminator sets to 0 on the device (no host branch)
+        self.optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=torch.tensor(config.learning_rate, device=device),
+                                          capturable=torch.device(device).type == "cuda")
         self.replay = ReplayBuffer(config.replay_capacity, obs_size, device)
 
     def stateful(self) -> dict:
@@ -130,6 +133,9 @@ class GAIL:
                 negatives = torch.cat([negatives, self.normalizer(self.replay.sample(c.minibatch_size))])
             positives = expert_normalized[torch.randint(0, expert.shape[0], (c.minibatch_size,), device=device)]
             loss, step_statistics = self.loss(negatives, positives)
+            winning = 0.5 * (step_statistics[3] + step_statistics[4]) > c.max_accuracy
+            self.optimizer.param_groups[0]["lr"].fill_(c.learning_rate).masked_fill_(winning, 0.0)
+            step_statistics = torch.cat([step_statistics, (~winning).float()[None]])
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()

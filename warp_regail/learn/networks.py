@@ -105,6 +105,13 @@ class ActorCritic(nn.Module):
         self.critic = Critic(critic_obs_size, networks)
         self.policy_normalizer = Normalizer(policy_obs_size, normalizer)
         self.critic_normalizer = Normalizer(critic_obs_size, normalizer)
+        # The critic predicts returns in units of their running std (rl_games normalize_value, as AMP): a value
+        # scale that moves with the rewards does not move the critic's targets (ppo.py updates it).
+        self.value_normalizer = Normalizer(1, normalizer)
+
+    def values(self, critic_obs: torch.Tensor) -> torch.Tensor:
+        """V in return units of normalised critic observations."""
+        return self.value_normalizer.denormalize(self.critic(critic_obs)[..., None])[..., 0]
 
     @torch.no_grad()
     def act(self, observations: dict, update_normalizers: bool = True) -> dict:
@@ -117,7 +124,7 @@ class ActorCritic(nn.Module):
         distribution = self.policy.distribution(policy_obs)
         actions = distribution.rsample()  # sample() calls torch.normal, whose std check reads back to the host
         return {"policy": policy_obs, "critic": critic_obs, "actions": actions,
-                "log_probs": distribution.log_prob(actions).sum(-1), "values": self.critic(critic_obs)}
+                "log_probs": distribution.log_prob(actions).sum(-1), "values": self.values(critic_obs)}
 
     @torch.no_grad()
     def mean_action(self, observations: dict) -> torch.Tensor:
@@ -127,4 +134,4 @@ class ActorCritic(nn.Module):
     @torch.no_grad()
     def value(self, critic_observations: torch.Tensor) -> torch.Tensor:
         """V of raw critic observations, e.g. the final observation of a timed-out episode."""
-        return self.critic(self.critic_normalizer(critic_observations))
+        return self.values(self.critic_normalizer(critic_observations))

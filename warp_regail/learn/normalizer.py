@@ -56,3 +56,7 @@ class Normalizer(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         std = self.var.sqrt().clamp_min(self.min_std)
         return ((x - self.mean.to(x.dtype)) / std.to(x.dtype)).clamp(-self.clip, self.clip)
+
+    def denormalize(self, y: torch.Tensor) -> torch.Tensor:
+        """The inverse of forward inside the clip: y · std + mean."""
+        return y * self.var.sqrt().clamp_min(self.min_std).to(y.dtype) + self.mean.to(y.dtype)
