@@ -129,8 +129,10 @@ def progress_line(runner, statistics: dict, max_samples: int):
     done = min(runner.samples / max_samples, 1.0)
     bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
     print(f"\r[{bar}] {runner.samples}/{max_samples} samples  {statistics['samples_per_s']:.0f} samples/s  "
-          f"disc reward {statistics['disc_reward']:.3f}  r_v {statistics['r_v']:.3f}  "
-          f"episode {statistics['episode_seconds']:.2f} s", end="", file=sys.stderr, flush=True)
+          f"r_D {statistics['disc_reward']:.3f}  r_v {statistics['r_v']:.3f}  episode {statistics['episode_seconds']:.2f} s  "
+          f"falls {statistics['fall_rate']:.2f}  KL {statistics['ppo/approx_kl']:.3f}  "
+          f"disc acc {0.5 * (statistics['gail/agent_accuracy'] + statistics['gail/expert_accuracy']):.2f}",
+          end="", file=sys.stderr, flush=True)
 
 
 def command_play(args) -> dict:

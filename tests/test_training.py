@@ -9,6 +9,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 import torch
 
 from test_cli import ROOT, train
@@ -189,3 +190,30 @@ def test_play_throws_scripted_cubes_into_the_usd(tmp_path):
         script.write_text(json.dumps([{"t": 0, **goal}]))
         result = train("play", "--run-dir", str(run_dir), "--goals", str(script), "--out", str(tmp_path / "bad.usda"))
         assert result.returncode == 1 and message in result.stderr and not (tmp_path / "bad.usda").exists(), result.stderr
+
+
+def test_completed_episode_length_and_fall_rate_equal_a_hand_count(tmp_path):
+    """A scripted env: env i's episodes last i + 2 steps, odd envs fall and even ones time out. The
+    logged episode length is the mean over the episodes that ended, not the age of running ones."""
+    config = load_config(CONFIG, SMALL)
+    runner = Runner(config, str(tmp_path / "run"))
+    env, real_step = runner.env, runner.env.step
+    lengths = torch.arange(env.settings.num_envs) + 2
+    age = torch.zeros(env.settings.num_envs, dtype=torch.long)
+
+    def scripted_step(actions):
+        observations, rewards, _, _, info = real_step(actions)
+        age.add_(1)
+        done = age == lengths
+        info["episode_seconds"] = age * env.dt
+        odd = torch.arange(env.settings.num_envs) % 2 == 1
+        age.masked_fill_(done, 0)
+        return observations, rewards, done & odd, done & ~odd, info
+
+    env.step = scripted_step
+    statistics = runner.iterate()
+    steps = config.train.rollout_steps
+    episodes = [(length, i % 2) for i, length in enumerate(lengths.tolist()) for _ in range(steps // length)]
+    assert statistics["episodes_completed"] == len(episodes)
+    assert statistics["episode_seconds"] == pytest.approx(sum(l for l, _ in episodes) * env.dt / len(episodes), rel=1e-6)
+    assert statistics["fall_rate"] == pytest.approx(sum(f for _, f in episodes) / len(episodes))

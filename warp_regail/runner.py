@@ -57,6 +57,7 @@ class Runner:
         self.gail = GAIL(sizes["discriminator"], config.networks, config.normalizer, config.gail, self.device)
         self.storage = RolloutStorage(config.train.rollout_steps, self.env.settings.num_envs, sizes, self.env.num_actions, self.device)
         self.iteration, self.samples = 0, 0
+        self._leg_dofs = self.env.leg_dofs()
         self.writer = None
 
     # -- checkpoints
@@ -105,18 +106,25 @@ class Runner:
 
     # -- training
     def iterate(self) -> dict:
-        """One rollout and one update; returns scalars for logging."""
+        """One rollout and one update; returns scalars for logging (one host synchronisation for all)."""
         c, env, storage = self.config, self.env, self.storage
         start = time.perf_counter()
         env.schedule.samples = self.samples  # where the goal curriculum stands
-        terms, falls = [], []
+        control, legs = env.sim.control, self._leg_dofs
+        gain_max = [wp.to_torch(a)[legs] for a in (env._stiffness_max, env._damping_max)]
+        r_v, deviation, gains = [], [], []
+        episodes = torch.zeros(3, device=self.device)  # completed episodes: count, summed length (s), falls
         for _ in range(c.train.rollout_steps):
             act = self.actor_critic.act(self.observations)
             self.observations, task_rewards, terminated, truncated, info = env.step(act["actions"].clamp(-1.0, 1.0))
             storage.add(**act, discriminator=info["final_discriminator"], task_rewards=task_rewards, terminated=terminated,
                         truncated=truncated, next_values=self.actor_critic.value(info["final_critic"]))
-            terms.append(info["reward_terms"])
-            falls.append(terminated.float())
+            done = (terminated | truncated).float()
+            episodes += torch.stack([done.sum(), (done * info["episode_seconds"]).sum(), terminated.float().sum()])
+            r_v.append(info["reward_terms"][:, 0])
+            deviation.append(info["goal_deviation"][:, 0:2].norm(dim=1))
+            gains.append(torch.stack([(wp.to_torch(control.stiffness)[:, legs] / gain_max[0]).mean(),
+                                      (wp.to_torch(control.damping)[:, legs] / gain_max[1]).mean()]))
         simulation = time.perf_counter() - start
         disc_reward = self.gail.reward(storage.discriminator)
         storage.rewards.copy_(total_reward(disc_reward, storage.task_rewards, c.task.w_gail, c.task.w_task))
@@ -126,13 +134,18 @@ class Runner:
         storage.clear()
         self.iteration += 1
         self.samples += c.train.rollout_steps * env.settings.num_envs
+        r_v, gains = torch.stack(r_v), torch.stack(gains).mean(0)
+        count, length, falls = episodes.tolist()
+        values = torch.stack([disc_reward.mean(), storage.task_rewards.mean(), storage.rewards.mean(), r_v.mean(),
+                              r_v.quantile(0.05), torch.stack(deviation).mean(), gains[0], gains[1]]).tolist()
         total = time.perf_counter() - start
-        terms = torch.stack(terms).mean(dim=(0, 1))
-        statistics = {"disc_reward": disc_reward.mean().item(), "task_reward": storage.task_rewards.mean().item(),
-                      "r_v": terms[0].item(), "r_d": terms[1].item(), "r_gaze": terms[2].item(), "r_h": terms[3].item(),
-                      "fall_rate": torch.stack(falls).mean().item(),
-                      "episode_seconds": env.time.mean().item(), "samples_per_s": c.train.rollout_steps * env.settings.num_envs / total,
-                      "simulation_s": simulation, "learner_s": total - simulation}
+        names = ("disc_reward", "task_reward", "reward_per_step", "r_v", "r_v_p5", "goal_deviation_m_s", "leg_kp_fraction",
+                 "leg_kd_fraction")
+        statistics = dict(zip(names, values))
+        statistics.update({"episode_seconds": length / count if count else float("nan"),  # of the episodes that ended
+                           "fall_rate": falls / count if count else float("nan"), "episodes_completed": count,
+                           "samples_per_s": c.train.rollout_steps * env.settings.num_envs / total,
+                           "simulation_s": simulation, "learner_s": total - simulation})
         statistics.update({f"ppo/{k}": v for k, v in ppo_statistics.items()})
         statistics.update({f"gail/{k}": v for k, v in gail_statistics.items()})
         return statistics

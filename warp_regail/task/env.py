@@ -107,6 +107,16 @@ class Env:
         action[dof_action] = np.clip(2.0 * (0.0 - lower) / (upper - lower) - 1.0, -1.0, 1.0)
         return torch.tensor(action, device=self.torch_device)
 
+    def leg_dofs(self) -> torch.Tensor:
+        """DOFs of the joints between the root and a foot: where the gains decide standing (diagnostics)."""
+        links, legs = self.character.links, set()
+        for foot in self.character.feet:
+            while foot > 0:
+                legs.add(foot)
+                foot = links[foot].parent
+        dofs = [j.dof_start + k for j in self.character.joints if j.link in legs for k in range(j.num_dofs)]
+        return torch.tensor(dofs, dtype=torch.long, device=self.torch_device)
+
     # -- observations
     def observations(self) -> dict:
         return {name: self.features.torch(name) for name in ("policy", "critic", "discriminator")}
@@ -178,7 +188,8 @@ class Env:
         truncated = (self.time >= self.settings.episode_seconds) & ~terminated
         info = {"final_critic": self.features.torch("critic").clone(),
                 "final_discriminator": self.features.torch("discriminator").clone(),
-                "reward_terms": terms.clone(), "episode_seconds": self.time.clone()}
+                "reward_terms": terms.clone(), "episode_seconds": self.time.clone(),  # ages at the step's end, before resets
+                "goal_deviation": self.features.torch("deviation").clone()}
         self.schedule.update(self.dt, self.sim.state.link_transform)
         self._reset(terminated | truncated)
         self.observe()
