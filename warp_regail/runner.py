@@ -22,6 +22,24 @@ from .learn.ppo import PPO
 from .learn.storage import RolloutStorage
 
 CHECKPOINT = "checkpoint.pt"
+# Files beside checkpoint.pt, so that none passes 16 MB at 4096 envs (the GPU machine returns no larger file):
+# 14, 10.5, 15, 9 and 11 MB for the humanoid recipe; the main file keeps normalisers, RNG and counters.
+CHECKPOINT_PARTS = {"networks": ("actor_critic", "discriminator", "discriminator_optimizer"), "ppo": ("ppo_optimizer",),
+                    "replay": ("replay",), "env": ("env",), "contacts": ("env_contacts",)}
+CONTACT_STATE = ("slot_impulse",)  # the largest env array: contact warm starts
+
+
+class EnvState:
+    """A runner's env arrays as a checkpoint object (state_dict / load_state_dict), or part of them."""
+
+    def __init__(self, runner, names):
+        self.runner, self.names = runner, names
+
+    def state_dict(self) -> dict:
+        return {name: value for name, value in self.runner._env_state().items() if self.names(name)}
+
+    def load_state_dict(self, state: dict):
+        self.runner._pending_env_state.update(state)
 
 
 def raise_mismatch(name: str):
@@ -62,17 +80,18 @@ class Runner:
 
     # -- checkpoints
     def stateful(self) -> dict:
-        return {**self.ppo.stateful(), **self.gail.stateful()}
+        return {**self.ppo.stateful(), **self.gail.stateful(), "env": EnvState(self, lambda name: name not in CONTACT_STATE),
+                "env_contacts": EnvState(self, lambda name: name in CONTACT_STATE)}
 
     def save(self):
-        extra = {"iteration": self.iteration, "samples": self.samples, "config": config_dict(self.config),
-                 "env_state": self._env_state()}
-        save_checkpoint(os.path.join(self.run_dir, CHECKPOINT), self.stateful(), extra)
+        extra = {"iteration": self.iteration, "samples": self.samples, "config": config_dict(self.config)}
+        save_checkpoint(os.path.join(self.run_dir, CHECKPOINT), self.stateful(), extra, parts=CHECKPOINT_PARTS)
 
     def load(self, path: str):
+        self._pending_env_state = {}
         extra = load_checkpoint(path, self.stateful())
         self.iteration, self.samples = extra["iteration"], extra["samples"]
-        self._restore_env_state(extra["env_state"])
+        self._restore_env_state(self._pending_env_state)
 
     def _env_arrays(self) -> dict:
         """The device arrays a resumed run needs to continue the same episodes bit for bit."""

@@ -2,7 +2,9 @@
 the python/numpy/torch RNG states and caller state (iteration, sample count, config).
 
 Written to a temporary file in the target's directory, fsynced, then renamed over the target, so a
-killed run leaves either the old checkpoint or the new one. Read with `weights_only=True`: the
+killed run leaves either the old checkpoint or the new one. Large objects (`parts`) go to files of
+their own, named with a token of the save that the main file records: a machine that returns files
+of at most 16 MB can carry a run, and a save killed half way leaves the previous set intact. Read with `weights_only=True`: the
 file holds tensors and plain python values only, so `extra` must be made of those too.
 """
 
@@ -11,6 +13,7 @@ from __future__ import annotations
 import glob
 import os
 import random
+import secrets
 import tempfile
 
 import numpy as np
@@ -46,10 +49,29 @@ def set_rng_state(state: dict):
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
-def save_checkpoint(path: str, objects: dict, extra: dict):
-    """Save `{name: object with state_dict()}`, the RNG states and `extra` atomically at `path`."""
-    payload = {"format": FORMAT, "version": VERSION, "rng": rng_state(), "extra": extra,
-               "state": {name: obj.state_dict() for name, obj in objects.items()}}
+def part_paths(path: str) -> list:
+    """Every part file of checkpoints at `path`, whichever save wrote them."""
+    return glob.glob(glob.escape(os.path.splitext(path)[0]) + ".*.part.pt")
+
+
+def save_checkpoint(path: str, objects: dict, extra: dict, parts: dict | None = None):
+    """Save `{name: object with state_dict()}`, the RNG states and `extra` atomically at `path`;
+    `parts` {part: (object names)} puts those objects in a file of their own beside it."""
+    token, stem = secrets.token_hex(4), os.path.splitext(os.path.basename(path))[0]
+    files = {name: f"{stem}.{part}.{token}.part.pt" for part, names in (parts or {}).items() for name in names}
+    directory = os.path.dirname(os.path.abspath(path))
+    for part, names in (parts or {}).items():
+        _write_atomically(os.path.join(directory, f"{stem}.{part}.{token}.part.pt"),
+                          {"format": FORMAT, "state": {name: objects[name].state_dict() for name in names}})
+    payload = {"format": FORMAT, "version": VERSION, "rng": rng_state(), "extra": extra, "parts": files,
+               "state": {name: obj.state_dict() for name, obj in objects.items() if name not in files}}
+    _write_atomically(path, payload)
+    for stale in part_paths(path):  # parts of earlier saves: the main file no longer refers to them
+        if os.path.basename(stale) not in files.values():
+            os.unlink(stale)
+
+
+def _write_atomically(path: str, payload: dict):
     directory = os.path.dirname(os.path.abspath(path))
     for stale in glob.glob(os.path.join(directory, ".checkpoint-*.tmp")):  # left by a save that was killed mid-write
         os.unlink(stale)
@@ -82,20 +104,28 @@ def _check_module(path: str, name: str, current: dict, saved: dict):
                              f"{tuple(tensor.shape)} here (a different character or config?)")
 
 
-def load_checkpoint(path: str, objects: dict, restore_rng: bool = True) -> dict:
-    """Load the named objects (a subset of the saved ones is fine, e.g. the policy alone for play),
-    restore the RNG states, and return `extra`. Bad files give a one-line InputError naming `path`."""
+def _read(path: str, name: str) -> dict:
     if not os.path.isfile(path):
-        raise InputError(f"{path}: no checkpoint file there")
+        raise InputError(f"{name}: no checkpoint file there")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # torch raises RuntimeError, UnpicklingError, EOFError, ... on damaged files
-        raise InputError(f"{path}: not a readable checkpoint, corrupt or truncated ({_one_line(error)})") from None
+        raise InputError(f"{name}: not a readable checkpoint, corrupt or truncated ({_one_line(error)})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise InputError(f"{path}: not a warp-regail checkpoint")
+        raise InputError(f"{name}: not a warp-regail checkpoint")
+    return payload
+
+
+def load_checkpoint(path: str, objects: dict, restore_rng: bool = True) -> dict:
+    """Load the named objects (a subset of the saved ones is fine, e.g. the policy alone for play),
+    restore the RNG states, and return `extra`. Bad files give a one-line InputError naming `path`."""
+    payload = _read(path, path)
     if payload.get("version") != VERSION:
         raise InputError(f"{path}: checkpoint version {payload.get('version')} is not the supported version {VERSION}")
-    state = payload["state"]
+    state = dict(payload["state"])
+    for file in {file for name, file in payload.get("parts", {}).items() if name in objects}:  # only the parts asked for
+        part = _read(os.path.join(os.path.dirname(os.path.abspath(path)), file), f"{path}: part {file}")
+        state.update(part["state"])
     missing = [name for name in objects if name not in state]
     if missing:
         raise InputError(f"{path}: the checkpoint holds no {', '.join(missing)}")

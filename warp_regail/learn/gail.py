@@ -21,6 +21,7 @@ from .normalizer import Normalizer, NormalizerConfig
 # r_D = −log(max(1 − sigmoid(D), 1e-4)): IsaacGymEnvs `_calc_disc_rewards` (and MimicKit); ML-Agents'
 # GAIL reward −log(1 − D) is the same form. Written as softplus(D) capped at −log(1e-4) ≈ 9.21.
 REWARD_MAX = -math.log(1e-4)
+SAVED_BYTES = 15 * 2 ** 20  # a checkpoint keeps at most this much replay: a returned file holds 16 MB at most
 STATISTICS = ("loss", "bce", "grad_penalty", "agent_accuracy", "expert_accuracy", "agent_logit", "expert_logit", "steps_taken")
 
 
@@ -60,8 +61,13 @@ class ReplayBuffer:
         return self.data[torch.randint(0, self.count, (n,), device=self.data.device)]
 
     def state_dict(self) -> dict:
-        # rows [0, count) are the written ones (FIFO from row 0); clone so torch.save stores only them
-        return {"data": self.data[: self.count].clone(), "head": self.head, "count": self.count}
+        """The written rows, or the newest that fit SAVED_BYTES (a resumed run then refills the rest,
+        so it is bitwise only while the buffer fits); clone so torch.save stores only them."""
+        keep = min(self.count, SAVED_BYTES // (self.data.shape[1] * self.data.element_size()))
+        if keep == self.count:  # rows [0, count) are the written ones (FIFO from row 0)
+            return {"data": self.data[: self.count].clone(), "head": self.head, "count": self.count}
+        rows = (self.head - keep + torch.arange(keep, device=self.data.device)) % self.capacity
+        return {"data": self.data[rows].clone(), "head": keep % self.capacity, "count": keep}
 
     def load_state_dict(self, state: dict):
         data = state["data"]
