@@ -171,14 +171,16 @@ def command_validate(args) -> dict:
 
 
 def command_bench(args) -> dict:
-    from warp_regail.tools.bench import bench_physics
+    from warp_regail.tools.bench import bench_physics, profile_table
 
     if any(n < 1 for n in args.envs):
         raise _input_error(f"--envs must be positive, got {args.envs}")
     if args.block_dim is not None and not 1 <= args.block_dim <= 1024:
         raise _input_error(f"--block-dim must be in [1, 1024], got {args.block_dim}")
-    runs = [bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts, terrain=args.terrain,
-                          block_dim=args.block_dim) for envs in args.envs]
+    runs = [bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts or args.state == "fallen",
+                          terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile) for envs in args.envs]
+    for run in runs if args.profile else ():  # the table first; the profile stays in the report only for --json
+        print(f"{run['envs']} envs, {run['state']}:\n{profile_table(run['profile'] if args.json else run.pop('profile'))}")
     return {"benchmark": args.what, "runs": {str(run["envs"]): run for run in runs}}
 
 
@@ -291,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--contacts", action="store_true", help="standing on the ground, with contacts and self-collision")
     bench.add_argument("--terrain", choices=["flat", "perlin"], default="flat", help="ground for --contacts")
     bench.add_argument("--block-dim", type=int, default=None, help="threads per block of the simulator's launches (default: 32 on CUDA)")
+    bench.add_argument("--state", choices=["standing", "fallen"], default="standing",
+                       help="fallen: lying on the ground after a ragdoll fall (implies --contacts)")
+    bench.add_argument("--profile", action="store_true", help="time per pipeline stage (a table, and 'profile' in --json)")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=command_bench)
     return parser

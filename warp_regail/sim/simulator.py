@@ -202,6 +202,11 @@ class Simulator(Oracle):
         self._run(self._control_step)  # the first step loads every module, so that a later capture records launches only
         self._stepped = True
 
+    @property
+    def control_step_launches(self) -> list:
+        """The recorded launches of one control step, in the order they run (for profiling)."""
+        return self._control_step
+
     # -- input
     def set_state(self, q, qd):
         """Generalised coordinates (num_envs, nq) and velocities (num_envs, nv), numpy or torch."""

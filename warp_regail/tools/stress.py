@@ -28,6 +28,19 @@ def random_throw(sim, rng):
              spin=rng.normal(0.0, 3.0, (envs, 3)))
 
 
+def lift_clear_of_ground(sim, q, clearance: float):
+    """Raise each env's root (q, modified in place) so that its lowest ground slot is `clearance` (m) clear,
+    and set that state at rest."""
+    envs = sim.num_envs
+    sim.set_state(q, np.zeros((envs, sim.character.nv)))
+    sim.collide()
+    distance = sim.contact_distance("ground").cpu().numpy()
+    lowest = distance.argmin(axis=1)
+    rise = sim.slot_normal.numpy()[np.arange(envs), sim.slots.ranges["ground"].start + lowest, 2]  # distance gained per metre up
+    q[:, 2] += (clearance - distance[np.arange(envs), lowest]) / rise
+    sim.set_state(q, np.zeros((envs, sim.character.nv)))
+
+
 def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "flat", device: str | None = None,
            seed: int = 0, projectiles: bool = False, pgs_iterations: int = PGS_ITERATIONS) -> dict:
     character = load_character(character_name_or_path)
@@ -37,13 +50,7 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
     rng = np.random.default_rng(seed)
     rest = np.tile(character.rest_q(), (envs, 1))
     rest[:, 2] += field.surface(np.zeros((envs, 3)))[0]
-    sim.set_state(rest, np.zeros((envs, character.nv)))
-    sim.collide()  # on a hill one foot is below the height under the root: start the lowest slot 2 cm clear
-    distance = sim.contact_distance("ground").cpu().numpy()
-    lowest = distance.argmin(axis=1)
-    rise = sim.slot_normal.numpy()[np.arange(envs), sim.slots.ranges["ground"].start + lowest, 2]  # distance gained per metre up
-    rest[:, 2] += (0.02 - distance[np.arange(envs), lowest]) / rise
-    sim.set_state(rest, np.zeros((envs, character.nv)))
+    lift_clear_of_ground(sim, rest, 0.02)  # on a hill one foot is below the height under the root
     start_q = torch.tensor(rest, dtype=torch.float32, device=sim.q.device)
     lower, upper = character.dof_array("lower"), character.dof_array("upper")
     kp_max, kd_max = character.dof_array("stiffness_max"), character.dof_array("damping_max")
