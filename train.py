@@ -149,6 +149,12 @@ def command_eval(args) -> dict:
     return evaluate(args.run_dir, args.envs, args.seconds)
 
 
+def command_plot(args) -> dict:
+    from warp_regail.tools.plot import plot
+
+    return plot(args.run_dir, args.out)
+
+
 def command_stress(args) -> dict:
     from warp_regail.tools.stress import stress
 
@@ -264,6 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--seconds", type=float, default=8.0)
     evaluation.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     evaluation.set_defaults(run=command_eval)
+
+    plot = commands.add_parser("plot", help="draw a run's learning curves (metrics.jsonl) against samples")
+    plot.add_argument("--run-dir", required=True)
+    plot.add_argument("--out", required=True, help="output image, e.g. curves.png")
+    plot.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    plot.set_defaults(run=command_plot)
 
     validate = commands.add_parser("validate", help="compare our FK, H, C and accelerations with MuJoCo on a character")
     validate.add_argument("--character", required=True, help="bundled character name or MJCF file")

@@ -1,0 +1,58 @@
+"""train.py plot: learning curves of a hand-written metrics.jsonl."""
+
+import json
+import math
+
+import numpy as np
+
+from test_cli import train
+
+
+def write_metrics(run_dir, fall_rate):
+    """Ten iterations of the scalars Runner.iterate logs (a subset), the fall rate given per row."""
+    run_dir.mkdir()
+    with open(run_dir / "metrics.jsonl", "w") as file:
+        for i, falls in enumerate(fall_rate):
+            row = {"iteration": i + 1, "samples": 1024 * (i + 1), "episode_seconds": 0.5 + 0.3 * i, "fall_rate": falls,
+                   "disc_reward": 0.7 - 0.02 * i, "gail/expert_accuracy": 0.5 + 0.04 * i, "gail/agent_accuracy": 0.6,
+                   "r_v": 0.1 * i, "r_v_p5": 0.0, "ppo/approx_kl": 0.01 * (1 + i % 3), "ppo/learning_rate": 3e-4,
+                   "samples_per_s": 180.0 + i}
+            file.write(json.dumps(row) + "\n")
+
+
+def pixels(path):
+    from matplotlib.image import imread
+
+    return imread(str(path))
+
+
+def test_plot_draws_the_logged_curves_and_only_those(tmp_path):
+    falling, standing = tmp_path / "falling", tmp_path / "standing"
+    write_metrics(falling, [1.0 - 0.1 * i for i in range(10)])
+    write_metrics(standing, [0.0] * 10)
+    reports = {}
+    for run_dir in (falling, standing):
+        result = train("plot", "--run-dir", str(run_dir), "--out", str(run_dir / "curves.png"), "--json")
+        assert result.returncode == 0, result.stderr
+        reports[run_dir.name] = json.loads(result.stdout.strip().splitlines()[-1])
+    a, b = pixels(falling / "curves.png"), pixels(standing / "curves.png")
+    assert a.shape == b.shape and a.shape[0] > 200  # same layout: the files differ only in the fall-rate curve
+    assert np.abs(a - b).max() > 0.5 and 0 < (np.abs(a - b).sum(-1) > 0).mean() < 0.1  # that panel's pixels, not the image
+    report = reports["falling"]
+    assert report["iterations"] == 10 and report["samples"] == 10240
+    # panels for the keys present only: no value loss, explained variance, clip fraction, |Δg| or gains in these files
+    assert len(report["panels"]) == 8 and not any("value" in title or "gains" in title for title in report["panels"])
+
+
+def test_plot_errors_are_one_line(tmp_path):
+    result = train("plot", "--run-dir", str(tmp_path / "nothing"), "--out", str(tmp_path / "c.png"))
+    assert result.returncode == 1 and "no metrics.jsonl" in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "metrics.jsonl").write_text('{"samples": 1, "r_v": 0.1}\n{"samples": 2, "r_v"\n')
+    result = train("plot", "--run-dir", str(broken), "--out", str(tmp_path / "c.png"))
+    assert result.returncode == 1 and "metrics.jsonl:2" in result.stderr and not (tmp_path / "c.png").exists()
+    (broken / "metrics.jsonl").write_text('{"samples": 1, "nothing": ' + str(math.pi) + '}\n')
+    result = train("plot", "--run-dir", str(broken), "--out", str(tmp_path / "c.png"))
+    assert result.returncode == 1 and "none of the plotted scalars" in result.stderr
