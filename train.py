@@ -146,7 +146,13 @@ def command_play(args) -> dict:
 def command_eval(args) -> dict:
     from warp_regail.tools.play import evaluate
 
-    return evaluate(args.run_dir, args.envs, args.seconds)
+    if args.envs < 1 or args.seconds <= 0:
+        raise _input_error(f"--envs and --seconds must be positive, got {args.envs} and {args.seconds}")
+    if args.speed is None and args.direction_deg is not None:
+        raise _input_error("--direction-deg needs --speed (a fixed goal is a speed and a direction)")
+    if args.speed is not None and args.speed < 0:
+        raise _input_error(f"--speed must be >= 0 m/s, got {args.speed}")
+    return evaluate(args.run_dir, args.envs, args.seconds, args.speed, args.direction_deg or 0.0)
 
 
 def command_plot(args) -> dict:
@@ -264,10 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     play.set_defaults(run=command_play)
 
-    evaluation = commands.add_parser("eval", help="measure a trained policy on fixed goal scenarios")
-    evaluation.add_argument("--run-dir", required=True)
+    evaluation = commands.add_parser("eval", help="measure a trained policy: speed ratio (Fig. 8), direction error, falls")
+    evaluation.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
     evaluation.add_argument("--envs", type=int, default=16)
-    evaluation.add_argument("--seconds", type=float, default=8.0)
+    evaluation.add_argument("--seconds", type=float, default=10.0, help="episode length (default 10)")
+    evaluation.add_argument("--speed", type=float, help="one fixed goal speed (m/s) instead of random goals and the scenarios")
+    evaluation.add_argument("--direction-deg", type=float, help="the fixed goal's direction from the starting heading (default 0)")
     evaluation.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     evaluation.set_defaults(run=command_eval)
 

@@ -23,9 +23,10 @@ from ..io.usd import Recorder
 GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand", "throw", "pull"}
 # A scripted throw: a cube at a link, from a side relative to the character's facing (0 = from the front).
 THROW_DEFAULTS = {"link": None, "size": 0.2, "mass": 5.0, "speed": 5.0, "from_deg": 0.0, "elevation_deg": 10.0, "distance": 1.5}
-# Fixed evaluation scenarios: target speed (m/s), direction of motion, facing relative to it (deg).
+# Fixed evaluation scenarios: target speed (m/s), direction of motion from the starting heading, facing relative to it (deg).
 SCENARIOS = {"forward": (1.2, 0.0, 0.0), "turn_left": (1.0, 90.0, 0.0), "backward": (0.8, 180.0, 180.0),
              "sideways": (0.8, 90.0, -90.0), "slow": (0.5, -45.0, 0.0), "stand": (0.0, 0.0, 0.0)}
+MIN_RATIO_SPEED = 0.25  # m/s: random goals are at least this fast, a speed ratio of a near-zero target means nothing
 
 
 def load_run(run_dir: str, num_envs: int, projectiles: int = 0) -> tuple:
@@ -39,8 +40,9 @@ def load_run(run_dir: str, num_envs: int, projectiles: int = 0) -> tuple:
     observations = env.reset()
     actor_critic = ActorCritic(observations["policy"].shape[1], observations["critic"].shape[1], env.num_actions,
                                config.networks, config.normalizer).to(env.torch_device)
-    load_checkpoint(checkpoint, {"actor_critic": actor_critic}, restore_rng=False)
+    extra = load_checkpoint(checkpoint, {"actor_critic": actor_critic}, restore_rng=False)
     env.schedule.timer.fill_(1.0e9)  # goals stay as scripted
+    env.schedule.samples = extra["samples"]  # the goal curriculum where the run left it (eval's trained range)
     env.settings.episode_seconds = 1.0e9
     return config, env, actor_critic
 
@@ -105,20 +107,21 @@ def scripted_throw(env, throw: dict):
              throw["speed"], throw["size"], throw["mass"])
 
 
-def set_goals(env, speed: float, direction_deg: float, facing_deg: float | None = None, gaze_yaw_deg: float = 0.0,
-              gaze_pitch_deg: float = 0.0, hand=None, envs=None):
-    """World-frame goals for all (or the given) envs: motion direction and facing as headings (deg)."""
-    direction = math.radians(direction_deg)
-    facing = direction if facing_deg is None else math.radians(facing_deg)
-    yaw, pitch = facing + math.radians(gaze_yaw_deg), math.radians(gaze_pitch_deg)
-    values = {"velocity": [speed * math.cos(direction), speed * math.sin(direction), 0.0],
-              "facing": [math.cos(facing), math.sin(facing), 0.0],
-              "gaze": [math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)],
-              "hand": list(hand) if hand is not None else [0.35, -0.2, 0.2]}
+def set_goals(env, speed, direction_deg, facing_deg=None, gaze_yaw_deg: float = 0.0, gaze_pitch_deg: float = 0.0, hand=None):
+    """World-frame goals for every env: motion direction and facing as headings (deg); speed, direction
+    and facing are numbers or tensors of one value per env."""
+    per_env = lambda value: torch.as_tensor(value, dtype=torch.float64, device=env.torch_device).expand(env.settings.num_envs)
+    speed, direction = per_env(speed), torch.deg2rad(per_env(direction_deg))
+    facing = direction if facing_deg is None else torch.deg2rad(per_env(facing_deg))
+    yaw, pitch = facing + math.radians(gaze_yaw_deg), torch.full_like(speed, math.radians(gaze_pitch_deg))
+    zero = torch.zeros_like(speed)
+    values = {"velocity": torch.stack([speed * torch.cos(direction), speed * torch.sin(direction), zero], 1),
+              "facing": torch.stack([torch.cos(facing), torch.sin(facing), zero], 1),
+              "gaze": torch.stack([torch.cos(pitch) * torch.cos(yaw), torch.cos(pitch) * torch.sin(yaw), torch.sin(pitch)], 1),
+              "hand": torch.tensor(list(hand) if hand is not None else [0.35, -0.2, 0.2], dtype=torch.float64,
+                                   device=env.torch_device).expand(env.settings.num_envs, 3)}
     for name, value in values.items():
-        tensor = wp.to_torch(getattr(env.features.goals, name))
-        rows = slice(None) if envs is None else envs
-        tensor[rows] = torch.tensor(value, dtype=tensor.dtype, device=tensor.device)
+        wp.to_torch(getattr(env.features.goals, name)).copy_(value)
 
 
 def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
@@ -154,34 +157,71 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
     return {"run_dir": run_dir, "out": out, "frames": frames, "seconds": frames * env.dt, "falls": falls}
 
 
-def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 8.0) -> dict:
-    """Per scenario, with the policy's mean action: speed along the target direction over the target
-    speed (drift speed when the target is to stand), falls per env and per second, facing and gaze
-    errors (deg) and the hand's distance to its target (m)."""
+def follow(env, actor_critic, seconds: float, speed, direction_deg, facing_deg=0.0) -> dict:
+    """One episode per env from a reference-state start with its goals held: `speed` (m/s) along
+    `direction_deg` from the env's starting heading (0: straight ahead), facing `facing_deg` from that
+    direction (numbers, or tensors of one value per env). An episode ends at its first fall, where the
+    character stays: per env, the root's displacement until then over `seconds` along the target
+    direction (Fig. 8's mean speed in the target direction) and its angle from that direction; the
+    mean facing, gaze and hand errors before the fall; whether it fell and when."""
+    observations, n = env.reset(), env.settings.num_envs
+    env.schedule.timer.fill_(1.0e9)  # the reset drew fresh timers: goals stay as set here
+    start_facing = wp.to_torch(env.features.goals.facing)  # the first goals face the start heading (goals_from_state)
+    direction = torch.rad2deg(torch.atan2(start_facing[:, 1], start_facing[:, 0])).double() + direction_deg
+    set_goals(env, speed, direction, direction + facing_deg)
+    target = torch.stack([torch.cos(torch.deg2rad(direction)), torch.sin(torch.deg2rad(direction))], 1).float()
+    start = env.q[:, 0:2].clone()
+    position, alive = start.clone(), torch.ones(n, dtype=torch.bool, device=env.torch_device)
+    steps, errors = torch.zeros(n, device=env.torch_device), torch.zeros(n, 3, device=env.torch_device)
+    for _ in range(int(round(seconds / env.dt))):
+        observations, _, terminated, _, _ = env.step(actor_critic.mean_action(observations).clamp(-1.0, 1.0))
+        alive &= ~terminated  # a fallen env was reset: its new state is no part of the episode
+        position = torch.where(alive[:, None], env.q[:, 0:2], position)
+        state, goal = env.features.torch("goal_state"), env.features.torch("goal_local")
+        facing_error = torch.rad2deg(torch.atan2(goal[:, 3], goal[:, 2]).abs())
+        gaze_error = torch.rad2deg(torch.acos((state[:, 4:7] * goal[:, 4:7]).sum(1).clamp(-1.0, 1.0)))
+        reach_error = (state[:, 7:10] - goal[:, 7:10]).norm(dim=1)
+        errors += torch.stack([facing_error, gaze_error, reach_error], 1) * alive[:, None]
+        steps += alive
+    displacement = position - start
+    along = (displacement * target).sum(1)
+    across = target[:, 0] * displacement[:, 1] - target[:, 1] * displacement[:, 0]
+    return {"along_m_s": along / seconds, "drift_m_s": displacement.norm(dim=1) / seconds,
+            "direction_error_deg": torch.rad2deg(torch.atan2(across, along).abs()), "fell": ~alive, "seconds": steps * env.dt,
+            "facing_error_deg": errors[:, 0] / steps.clamp(min=1), "gaze_error_deg": errors[:, 1] / steps.clamp(min=1),
+            "reach_error_m": errors[:, 2] / steps.clamp(min=1)}
+
+
+def summary(result: dict, speed) -> dict:
+    """Means over envs of `follow`'s result: speed along the target direction over the target speed
+    (the drift speed when the target is to stand), direction error, the fraction of episodes that fell."""
+    speed = torch.as_tensor(speed, dtype=torch.float32)
+    moving = {"speed_ratio": (result["along_m_s"] / speed).mean().item(), "direction_error_deg": result["direction_error_deg"].mean().item()}
+    report = moving if bool((speed > 0).all()) else {"drift_m_s": result["drift_m_s"].mean().item()}
+    report.update({"fall_fraction": result["fell"].float().mean().item(), "mean_episode_s": result["seconds"].mean().item()})
+    report.update({name: result[name].mean().item() for name in ("facing_error_deg", "gaze_error_deg", "reach_error_m")})
+    return report
+
+
+def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 10.0, speed: float | None = None, direction_deg: float = 0.0,
+             seed: int = 0) -> dict:
+    """The paper's Fig. 8 measure over `seconds`-long episodes with the policy's mean action: goal speeds
+    drawn in the range the run trained on at its last checkpoint (its goal curriculum; from
+    MIN_RATIO_SPEED up) and directions within its turn range about each env's starting heading; or
+    one fixed goal (`speed`, `direction_deg`). Without a fixed goal the fixed SCENARIOS follow."""
     _, env, actor_critic = load_run(run_dir, num_envs)
-    steps, report = int(round(seconds / env.dt)), {}
-    for name, (speed, direction, facing) in SCENARIOS.items():
-        observations = env.reset()
-        env.schedule.timer.fill_(1.0e9)
-        set_goals(env, speed, direction, direction + facing)
-        progress, facing_error, gaze_error, reach_error = [], [], [], []
-        falls = torch.zeros(num_envs, device=env.torch_device)
-        for _ in range(steps):
-            observations, _, terminated, _, _ = env.step(actor_critic.mean_action(observations).clamp(-1.0, 1.0))
-            state, goal = env.features.torch("goal_state"), env.features.torch("goal_local")
-            velocity, target = state[:, 0:2], goal[:, 0:2]
-            if speed > 0:
-                progress.append((velocity * target).sum(1) / target.norm(dim=1).clamp(min=1e-6) / speed)
-            else:
-                progress.append(velocity.norm(dim=1))
-            facing_error.append(torch.rad2deg(torch.atan2(goal[:, 3], goal[:, 2]).abs()))
-            cosine = (state[:, 4:7] * goal[:, 4:7]).sum(1).clamp(-1.0, 1.0)
-            gaze_error.append(torch.rad2deg(torch.acos(cosine)))
-            reach_error.append((state[:, 7:10] - goal[:, 7:10]).norm(dim=1))
-            falls += terminated.float()
-        mean = lambda values: torch.stack(values).mean().item()
-        report[name] = {"speed_ratio" if speed > 0 else "drift_m_s": mean(progress), "falls_per_env": falls.mean().item(),
-                        "falls_per_s": falls.mean().item() / seconds, "facing_error_deg": mean(facing_error),
-                        "gaze_error_deg": mean(gaze_error), "reach_error_m": mean(reach_error),
-                        "mean_episode_s": seconds / (1.0 + falls.mean().item())}
-    return {"run_dir": run_dir, "envs": num_envs, "seconds": seconds, "scenarios": report}
+    report = {"run_dir": run_dir, "envs": num_envs, "seconds": seconds}
+    if speed is not None:
+        report["goal"] = {"speed_m_s": speed, "direction_deg": direction_deg,
+                          **summary(follow(env, actor_critic, seconds, speed, direction_deg), speed)}
+        return report
+    (low, high), turn = env.schedule.current_ranges()
+    low = max(low, MIN_RATIO_SPEED)
+    generator = torch.Generator(device=env.torch_device).manual_seed(seed)
+    uniform = lambda a, b: a + (b - a) * torch.rand(num_envs, generator=generator, device=env.torch_device, dtype=torch.float64)
+    speeds, directions = uniform(low, max(low, high)), uniform(-math.degrees(turn), math.degrees(turn))
+    report["goals"] = {"speed_m_s": [round(low, 3), round(max(low, high), 3)], "turn_deg": round(math.degrees(turn), 1),
+                       **summary(follow(env, actor_critic, seconds, speeds, directions), speeds)}
+    report["scenarios"] = {name: summary(follow(env, actor_critic, seconds, speed, direction, facing), speed)
+                           for name, (speed, direction, facing) in SCENARIOS.items()}
+    return report
