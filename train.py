@@ -161,6 +161,12 @@ def command_plot(args) -> dict:
     return plot(args.run_dir, args.out)
 
 
+def command_ship(args) -> dict:
+    from warp_regail.tools.ship import ship
+
+    return ship(args.run_dir, args.out)
+
+
 def command_stress(args) -> dict:
     from warp_regail.tools.stress import stress
 
@@ -263,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.set_defaults(run=command_train)
 
     play = commands.add_parser("play", help="drive a trained policy with a goal script and record it to USD")
-    play.add_argument("--run-dir", required=True)
+    play.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
     play.add_argument("--goals", required=True, help="JSON or YAML list of timed goals, e.g. [{\"t\": 0, \"speed\": 1.0}]")
     play.add_argument("--seconds", type=float, default=10.0)
     play.add_argument("--out", required=True, help="output .usd or .usda")
@@ -284,6 +290,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--out", required=True, help="output image, e.g. curves.png")
     plot.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     plot.set_defaults(run=command_plot)
+
+    shipping = commands.add_parser("ship", help="write a run's policy, normalisers and config as a small directory for play and eval")
+    shipping.add_argument("--run-dir", required=True, help="the training run (its checkpoint.pt and config.yaml)")
+    shipping.add_argument("--out", required=True, help="the directory to write, e.g. pretrained/humanoid_walk")
+    shipping.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    shipping.set_defaults(run=command_ship)
 
     validate = commands.add_parser("validate", help="compare our FK, H, C and accelerations with MuJoCo on a character")
     validate.add_argument("--character", required=True, help="bundled character name or MJCF file")

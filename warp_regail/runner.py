@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import sys
 import time
 
@@ -22,6 +23,7 @@ from .learn.ppo import PPO
 from .learn.storage import RolloutStorage
 
 CHECKPOINT = "checkpoint.pt"
+POLICY = "policy.pt"  # a shipped policy (train.py ship): the actor-critic with its normalisers, for play and eval
 # Files beside checkpoint.pt, so that none passes 16 MB at 4096 envs (the GPU machine returns no larger file):
 # 14, 10.5, 15, 9 and 11 MB for the humanoid recipe; the main file keeps normalisers, RNG and counters.
 CHECKPOINT_PARTS = {"networks": ("actor_critic", "discriminator", "discriminator_optimizer"), "ppo": ("ppo_optimizer",),
@@ -46,6 +48,16 @@ def raise_mismatch(name: str):
     from .errors import InputError
 
     raise InputError(f"checkpoint does not match this run: its environment state has no '{name}'")
+
+
+def source_commit() -> str | None:
+    """The git commit of the code that runs (None outside a git checkout); checkpoints record it."""
+    try:
+        result = subprocess.run(["git", "-C", os.path.dirname(os.path.abspath(__file__)), "rev-parse", "HEAD"],
+                                capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return result.stdout.strip() if result.returncode == 0 else None
 
 
 def make_env(config: Config, num_envs: int | None = None, seed: int | None = None, projectiles: int = 0) -> Env:
@@ -76,7 +88,7 @@ class Runner:
         self.storage = RolloutStorage(config.train.rollout_steps, self.env.settings.num_envs, sizes, self.env.num_actions, self.device)
         self.iteration, self.samples = 0, 0
         self._leg_dofs = self.env.leg_dofs()
-        self.writer = None
+        self.writer, self.commit = None, source_commit()
 
     # -- checkpoints
     def stateful(self) -> dict:
@@ -84,7 +96,7 @@ class Runner:
                 "env_contacts": EnvState(self, lambda name: name in CONTACT_STATE)}
 
     def save(self):
-        extra = {"iteration": self.iteration, "samples": self.samples, "config": config_dict(self.config)}
+        extra = {"iteration": self.iteration, "samples": self.samples, "config": config_dict(self.config), "commit": self.commit}
         save_checkpoint(os.path.join(self.run_dir, CHECKPOINT), self.stateful(), extra, parts=CHECKPOINT_PARTS)
 
     def load(self, path: str):

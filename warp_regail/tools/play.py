@@ -16,7 +16,7 @@ from ..config import load_config
 from ..errors import InputError
 from ..learn.checkpoint import load_checkpoint
 from ..learn.networks import ActorCritic
-from ..runner import CHECKPOINT, make_env
+from ..runner import CHECKPOINT, POLICY, make_env
 from ..sim.projectiles import throw_at
 from ..io.usd import Recorder
 
@@ -29,13 +29,14 @@ SCENARIOS = {"forward": (1.2, 0.0, 0.0), "turn_left": (1.0, 90.0, 0.0), "backwar
 MIN_RATIO_SPEED = 0.25  # m/s: random goals are at least this fast, a speed ratio of a near-zero target means nothing
 
 
-def load_run(run_dir: str, num_envs: int, projectiles: int = 0) -> tuple:
-    """The run's config, an env of `num_envs` and its policy (with normalisers) from the checkpoint."""
-    config_path, checkpoint = os.path.join(run_dir, "config.yaml"), os.path.join(run_dir, CHECKPOINT)
-    for path in (config_path, checkpoint):
-        if not os.path.exists(path):
-            raise InputError(f"{run_dir}: not a training run directory ({os.path.basename(path)} is missing)")
-    config = load_config(config_path)
+def load_run(run_dir: str, num_envs: int, projectiles: int = 0, device: str | None = None) -> tuple:
+    """The config, an env of `num_envs` and the policy (with normalisers) of a training run (its
+    checkpoint) or of a shipped policy (`train.py ship`: policy.pt), on `device` (default: the config's)."""
+    config_path = os.path.join(run_dir, "config.yaml")
+    checkpoint = next((os.path.join(run_dir, name) for name in (CHECKPOINT, POLICY) if os.path.exists(os.path.join(run_dir, name))), None)
+    if not os.path.exists(config_path) or checkpoint is None:
+        raise InputError(f"{run_dir}: neither a training run nor a shipped policy (config.yaml and {CHECKPOINT} or {POLICY} are needed)")
+    config = load_config(config_path, [f"device={device}"] if device else [])
     env = make_env(config, num_envs=num_envs, projectiles=projectiles)
     observations = env.reset()
     actor_critic = ActorCritic(observations["policy"].shape[1], observations["critic"].shape[1], env.num_actions,

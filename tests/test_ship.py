@@ -1,0 +1,64 @@
+"""train.py ship: a run's policy as a small directory that play and eval load like the run itself."""
+
+import json
+import os
+
+import torch
+
+from test_cli import train
+from test_training import CONFIG, SMALL
+from warp_regail.config import load_config
+from warp_regail.runner import CHECKPOINT, Runner
+from warp_regail.tools.play import evaluate, load_run, play
+
+
+def ship(run_dir, out):
+    result = train("ship", "--run-dir", str(run_dir), "--out", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_a_shipped_policy_acts_plays_and_evaluates_as_its_run(tmp_path):
+    torch.set_num_threads(1)
+    run_dir, shipped = tmp_path / "run", tmp_path / "pretrained" / "tiny"
+    runner = Runner(load_config(CONFIG, SMALL), str(run_dir))
+    runner.train(64)
+    report = ship(run_dir, shipped)
+    assert sorted(os.listdir(shipped)) == ["README.md", "config.yaml", "policy.pt"]
+    payload = torch.load(shipped / "policy.pt", weights_only=True)
+    assert set(payload["state"]) == {"actor_critic"} and not payload["parts"]  # no optimiser, discriminator or replay
+    readme = (shipped / "README.md").read_text()
+    assert report["samples"] == 64 and "run `run`" in readme and "64 samples" in readme and f"`{runner.commit}`" in readme
+    (_, env, ours), (_, _, theirs) = load_run(str(run_dir), 4), load_run(str(shipped), 4)
+    observations = env.observations()
+    assert torch.equal(ours.mean_action(observations), theirs.mean_action(observations))
+    assert not torch.equal(ours.mean_action(observations), ours.mean_action({"policy": observations["policy"] + 1.0}))
+    metrics = [evaluate(str(d), 2, 1.0, speed=1.0, direction_deg=30.0)["goal"] for d in (run_dir, shipped)]
+    assert metrics[0] == metrics[1] and 0 <= metrics[0]["fall_fraction"] <= 1
+    script = os.path.join(os.path.dirname(CONFIG), "goals_demo.json")
+    for d in (run_dir, shipped):
+        play(str(d), script, 1.0, str(tmp_path / f"{d.name}.usda"))
+    assert (tmp_path / "run.usda").read_text() == (tmp_path / "tiny.usda").read_text()
+
+
+def test_a_policy_at_the_default_network_sizes_ships_under_10_mb(tmp_path):
+    run_dir, shipped = tmp_path / "run", tmp_path / "walk"
+    config = load_config(os.path.join(os.path.dirname(CONFIG), "humanoid_walk.yaml"), ["env.num_envs=2", "device=cpu"])
+    runner = Runner(config, str(run_dir))
+    runner.train(0)  # the untrained networks: a checkpoint of the recipe's sizes
+    report = ship(run_dir, shipped)
+    weights = 4 * sum(p.numel() for p in runner.actor_critic.parameters())  # float32 policy and critic, 512 × 3 and 1024 × 512
+    assert weights < report["bytes"] == sum(os.path.getsize(shipped / f) for f in os.listdir(shipped)) < 10e6
+
+
+def test_ship_errors_are_one_line(tmp_path):
+    result = train("ship", "--run-dir", str(tmp_path / "nothing"), "--out", str(tmp_path / "out"))
+    assert result.returncode == 1 and f"not a training run directory ({CHECKPOINT} is missing)" in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "out").exists()
+    occupied = tmp_path / "occupied"
+    occupied.mkdir()
+    (occupied / CHECKPOINT).write_bytes(b"")
+    result = train("ship", "--run-dir", str(occupied), "--out", str(occupied))
+    assert result.returncode == 1 and "holds other files" in result.stderr
+    result = train("eval", "--run-dir", str(tmp_path / "nothing"))
+    assert result.returncode == 1 and "neither a training run nor a shipped policy" in result.stderr
