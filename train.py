@@ -146,13 +146,7 @@ def command_play(args) -> dict:
 def command_eval(args) -> dict:
     from warp_regail.tools.play import evaluate
 
-    if args.envs < 1 or args.seconds <= 0:
-        raise _input_error(f"--envs and --seconds must be positive, got {args.envs} and {args.seconds}")
-    if args.speed is None and args.direction_deg is not None:
-        raise _input_error("--direction-deg needs --speed (a fixed goal is a speed and a direction)")
-    if args.speed is not None and args.speed < 0:
-        raise _input_error(f"--speed must be >= 0 m/s, got {args.speed}")
-    return evaluate(args.run_dir, args.envs, args.seconds, args.speed, args.direction_deg or 0.0)
+    return evaluate(args.run_dir, args.envs, args.seconds, args.speed, args.direction_deg)
 
 
 def command_plot(args) -> dict:

@@ -62,3 +62,7 @@ def test_ship_errors_are_one_line(tmp_path):
     assert result.returncode == 1 and "holds other files" in result.stderr
     result = train("eval", "--run-dir", str(tmp_path / "nothing"))
     assert result.returncode == 1 and "neither a training run nor a shipped policy" in result.stderr
+    for args, message in ((("--direction-deg", "30"), "--direction-deg needs --speed"), (("--speed", "-1"), "--speed must be >= 0"),
+                          (("--seconds", "0"), "--seconds must be positive")):
+        result = train("eval", "--run-dir", str(tmp_path / "nothing"), *args)
+        assert result.returncode == 1 and message in result.stderr and "Traceback" not in result.stderr, result.stderr

@@ -204,15 +204,22 @@ def summary(result: dict, speed) -> dict:
     return report
 
 
-def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 10.0, speed: float | None = None, direction_deg: float = 0.0,
+def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 10.0, speed: float | None = None, direction_deg: float | None = None,
              seed: int = 0) -> dict:
     """The paper's Fig. 8 measure over `seconds`-long episodes with the policy's mean action: goal speeds
     drawn in the range the run trained on at its last checkpoint (its goal curriculum; from
     MIN_RATIO_SPEED up) and directions within its turn range about each env's starting heading; or
-    one fixed goal (`speed`, `direction_deg`). Without a fixed goal the fixed SCENARIOS follow."""
+    one fixed goal (`speed`, `direction_deg`, default 0). Without a fixed goal the fixed SCENARIOS follow."""
+    if num_envs < 1 or seconds <= 0:
+        raise InputError(f"--envs and --seconds must be positive, got {num_envs} and {seconds}")
+    if speed is None and direction_deg is not None:
+        raise InputError("--direction-deg needs --speed (a fixed goal is a speed and a direction)")
+    if speed is not None and speed < 0:
+        raise InputError(f"--speed must be >= 0 m/s, got {speed}")
     _, env, actor_critic = load_run(run_dir, num_envs)
     report = {"run_dir": run_dir, "envs": num_envs, "seconds": seconds}
     if speed is not None:
+        direction_deg = direction_deg or 0.0
         report["goal"] = {"speed_m_s": speed, "direction_deg": direction_deg,
                           **summary(follow(env, actor_critic, seconds, speed, direction_deg), speed)}
         return report
