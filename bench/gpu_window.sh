@@ -13,7 +13,7 @@ python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
 export PYTHONPATH="$PWD:$PYTHONPATH"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 
-timeout -s INT 130 python3 train.py train --device cuda --envs 4096 --run-dir runs/gpu --no-usd \
+timeout -s INT 110 python3 train.py train --device cuda --envs 4096 --run-dir runs/gpu --no-usd \
   > "$out/train.log" 2>&1
 cp runs/gpu/metrics.jsonl runs/gpu/config.yaml "$out/" 2>/dev/null
 python3 - "$out/metrics.jsonl" <<'PY'
@@ -22,12 +22,12 @@ for row in map(json.loads, open(sys.argv[1])):
     print({k: round(row[k], 3) for k in ("iteration", "samples_per_s", "simulation_s", "learner_s", "episode_seconds") if k in row})
 PY
 
-timeout 280 python3 -m bench.compare --engines warp-regail mujoco_warp warp-regail-before \
+timeout 220 python3 -m bench.compare --engines warp-regail mujoco_warp warp-regail-before \
   --before .before --before-commit 50fd47a --commit "$commit" \
-  --envs 1 64 1024 4096 16384 --contacts on off --seconds 1 --timeout 100 --budget 270
+  --envs 1 64 1024 4096 16384 --contacts on off --seconds 1 --timeout 80 --budget 210
 
 for state in standing fallen; do
-  timeout 40 python3 train.py bench physics --device cuda --envs 4096 --contacts --profile \
+  timeout 30 python3 train.py bench physics --device cuda --envs 4096 --contacts --profile \
     --state "$state" --json > "$out/profile_$state.txt"
   grep -v '^{' "$out/profile_$state.txt" | tail -n 12
 done
