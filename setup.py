@@ -14,5 +14,5 @@ setup(
     },
     package_data={"warp_regail.characters": ["*.xml", "*.json", "*.md"]},
     install_requires=["warp-lang>=1.19", "torch", "usd-core", "numpy", "pyyaml", "tensorboard", "matplotlib"],
-    extras_require={"test": ["pytest", "mujoco>=3.2"]},
+    extras_require={"test": ["pytest", "mujoco>=3.2", "onnx", "onnxruntime"]},
 )

@@ -143,6 +143,12 @@ def command_play(args) -> dict:
     return play(args.run_dir, args.goals, args.seconds, args.out)
 
 
+def command_export_policy(args) -> dict:
+    from warp_regail.tools.policy_export import export_policy
+
+    return export_policy(args.run_dir, args.out)
+
+
 def command_eval(args) -> dict:
     from warp_regail.tools.play import evaluate
 
@@ -269,6 +275,12 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--out", required=True, help="output .usd or .usda")
     play.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     play.set_defaults(run=command_play)
+
+    export_policy = commands.add_parser("export-policy", help="write a trained policy with its normaliser and action mapping as ONNX")
+    export_policy.add_argument("--run-dir", required=True)
+    export_policy.add_argument("--out", required=True, help="output .onnx (docs/policy-onnx.md)")
+    export_policy.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    export_policy.set_defaults(run=command_export_policy)
 
     evaluation = commands.add_parser("eval", help="measure a trained policy: speed ratio (Fig. 8), direction error, falls")
     evaluation.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
