@@ -67,7 +67,7 @@ def command_export(args) -> dict:
     character = load_character(args.character)
     path = args.clip or motion.bundled_clip_path(character)
     clip = motion.load_any_clip(path, character, args.format, read_joint_map(args.joint_map))
-    export_clip(character, clip.q(), clip.fps, args.out)
+    export_clip(character, clip.q(), clip.fps, args.out, skel=args.skel)
     return {"character": character.name, "clip": path, "out": args.out, "frames": clip.num_frames, "fps": clip.fps}
 
 
@@ -140,7 +140,7 @@ def command_play(args) -> dict:
 
     if args.seconds <= 0:
         raise _input_error(f"--seconds must be positive, got {args.seconds}")
-    return play(args.run_dir, args.goals, args.seconds, args.out)
+    return play(args.run_dir, args.goals, args.seconds, args.out, skel=args.skel)
 
 
 def command_export_policy(args) -> dict:
@@ -253,6 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     export = commands.add_parser("export", help="write a reference clip as a USD file")
     clip_source(export)
     export.add_argument("--out", required=True, help="output .usd (binary) or .usda file")
+    export.add_argument("--skel", action="store_true", help="a UsdSkel skeleton and animation (for retargeting) instead of one Xform per link")
     export.set_defaults(run=command_export)
     train = commands.add_parser("train", help="train a policy with PPO + GAIL (default: a short humanoid walk on the CPU)")
     train.add_argument("--character", default="humanoid", help="bundled character name (default humanoid)")
@@ -273,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--goals", required=True, help="JSON or YAML list of timed goals, e.g. [{\"t\": 0, \"speed\": 1.0}]")
     play.add_argument("--seconds", type=float, default=10.0)
     play.add_argument("--out", required=True, help="output .usd or .usda")
+    play.add_argument("--skel", action="store_true", help="a UsdSkel skeleton and animation (for retargeting) instead of one Xform per link")
     play.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     play.set_defaults(run=command_play)
 

@@ -15,6 +15,17 @@ and frame, no host transfer) and `Recorder.save` writes one stage at the end: bi
         c<i>_goal_velocity, c<i>_goal_facing arrows (+x, length = |vector|) at the root link
         c<i>_projectile<k>                   thrown cubes: pose per frame, visibility when in flight
 
+With `skel=True` (`export --skel`, `play --skel`) the links are UsdSkel instead, for retargeting:
+
+      Characters/c<i>/c<i>_skel              SkelRoot
+        c<i>_skeleton                        Skeleton: one joint per link (paths follow the link tree),
+                                             bind transforms = rest pose (q = rest_q) in skeleton space,
+                                             rest transforms = the same pose joint-local
+        c<i>_animation                       SkelAnimation: joint-local translations (float3) and
+                                             rotations (quatf) per frame, unit scales
+        c<i>_<link>                          static Xform at the link's bind pose, holding its shapes,
+                                             each rigidly bound to the link's joint (weight 1)
+
 Links are siblings (world-space poses, not nested), prim names are unique over the whole stage
 (Blender's object names are global) and time codes are frame numbers. The structure is authored
 with the Usd schema API (a few hundred prims); the time samples, which are the bulk, go straight
@@ -29,11 +40,12 @@ import tempfile
 
 import numpy as np
 import warp as wp
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdPhysics, UsdShade, Vt
+from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdPhysics, UsdShade, UsdSkel, Vt
 
 from ..assets.character import Character
 from ..errors import InputError
 from ..assets.kinematics import evaluate
+from ..assets.rotations import quat_conjugate, quat_multiply, quat_to_matrix
 
 EXTENSIONS = (".usd", ".usdc", ".usda")
 MAX_NAME = 63  # Blender truncates longer object names, which would make them collide
@@ -146,13 +158,14 @@ class Recorder:
         return {name: buffer.numpy()[:self.num_frames].astype(np.float64) for name, buffer in self.buffers.items()}
 
     def save(self, path: str, env_offsets=None, terrain=None, projectile_half_extent: float = 0.1,
-             metadata: dict | None = None) -> str:
+             metadata: dict | None = None, skel: bool = False) -> str:
         """Write the recorded frames to `path` (.usd / .usdc crate, .usda text).
 
         env_offsets: (num_recorded_envs, 3) static translation of each env (m), to spread them apart;
         terrain: (points (N, 3), faces (F, k) vertex indices), e.g. from `heightfield_mesh`, one mesh
         in world, or a list of them, one per recorded env, that move with the env's offset;
-        metadata: extra customLayerData entries (str, int, float)."""
+        metadata: extra customLayerData entries (str, int, float); skel: the links as a UsdSkel
+        skeleton and animation with the shapes bound to its joints instead of one Xform per link."""
         if self.num_frames == 0:
             raise InputError(f"nothing to write to {path}: the recorder holds no frames")
         offsets = np.zeros((len(self.envs), 3)) if env_offsets is None else np.asarray(env_offsets, dtype=np.float64)
@@ -168,7 +181,7 @@ class Recorder:
             raise InputError(f"projectile_half_extent must be positive, got {projectile_half_extent}")
         frames = self.frames()
         return _write_atomically(path, lambda layer: _author(layer, self, frames, offsets, terrain,
-                                                             projectile_half_extent, metadata or {}))
+                                                             projectile_half_extent, metadata or {}, skel))
 
 
 def export_clip(character: Character, q_frames: np.ndarray, fps: float, path: str, **save_options) -> str:
@@ -294,7 +307,8 @@ class _Names:
         return unique
 
 
-def _author(layer: Sdf.Layer, recorder: Recorder, frames: dict, offsets, terrain, half_extent: float, metadata: dict):
+def _author(layer: Sdf.Layer, recorder: Recorder, frames: dict, offsets, terrain, half_extent: float, metadata: dict,
+            skel: bool):
     character = recorder.character
     num_frames, num_envs = frames["link_transform"].shape[:2]
     stage = Usd.Stage.Open(layer)
@@ -328,13 +342,17 @@ def _author(layer: Sdf.Layer, recorder: Recorder, frames: dict, offsets, terrain
         if isinstance(terrain, list):
             _mesh(stage, root_path.AppendChild(names(f"{prefix}_terrain")), *terrain[e],
                   looks("terrain", COLOURS["terrain"]))
-        link_names = [names(f"{prefix}_{link.name}") for link in character.links]  # before shapes take names
-        for link_index, link_name in enumerate(link_names):
-            path = root_path.AppendChild(link_name)
-            samples += _animated_xform(stage, path, links[:, e, link_index])
-            for shape in character.shapes:
-                if shape.link == link_index:
-                    _shape(stage, path.AppendChild(names(f"{prefix}_{shape.name}")), shape, body)
+        if skel:
+            samples += _skeleton(stage, root_path.AppendChild(names(f"{prefix}_skel")), prefix, character, links[:, e], body,
+                                 names)
+        else:
+            link_names = [names(f"{prefix}_{link.name}") for link in character.links]  # before shapes take names
+            for link_index, link_name in enumerate(link_names):
+                path = root_path.AppendChild(link_name)
+                samples += _animated_xform(stage, path, links[:, e, link_index])
+                for shape in character.shapes:
+                    if shape.link == link_index:
+                        _shape(stage, path.AppendChild(names(f"{prefix}_{shape.name}")), shape, body)
         for name in ("stiffness", "damping"):
             if name in frames:
                 attribute = root.GetPrim().CreateAttribute(f"regail:{name}", Sdf.ValueTypeNames.FloatArray, custom=True)
@@ -391,6 +409,82 @@ def _animated_xform(stage, path, transforms, scale=None):
     return samples
 
 
+def joint_paths(character: Character) -> list:
+    """UsdSkel joint paths, one per link: the valid link names along the tree, e.g. pelvis/torso/head."""
+    paths, names = [], _Names()
+    for link in character.links:
+        name = names(link.name)
+        paths.append(name if link.parent < 0 else f"{paths[link.parent]}/{name}")
+    return paths
+
+
+def joint_local(character: Character, transforms: np.ndarray) -> np.ndarray:
+    """Link poses (..., L, 7) xyz + xyzw in world -> the same in the parent link's frame (the root's
+    stays in world), as xyz + xyzw."""
+    quat = transforms[..., [6, 3, 4, 5]] / np.linalg.norm(transforms[..., 3:7], axis=-1, keepdims=True)  # w, x, y, z
+    parents = np.array([max(link.parent, 0) for link in character.links])
+    has_parent = np.array([link.parent >= 0 for link in character.links])[:, None]
+    inverse = quat_conjugate(quat[..., parents, :])
+    local_quat = np.where(has_parent, quat_multiply(inverse, quat), quat)
+    offset = transforms[..., :3] - transforms[..., parents, :3]
+    local_pos = np.where(has_parent, np.einsum("...ij,...j->...i", quat_to_matrix(inverse), offset), transforms[..., :3])
+    return np.concatenate([local_pos, local_quat[..., [1, 2, 3, 0]]], axis=-1)
+
+
+def _matrices(transforms: np.ndarray) -> Vt.Matrix4dArray:
+    """(L, 7) xyz + xyzw -> USD's row-vector matrices."""
+    matrices = np.zeros((len(transforms), 4, 4))
+    matrices[:, :3, :3] = np.swapaxes(quat_to_matrix(transforms[:, [6, 3, 4, 5]]), 1, 2)
+    matrices[:, 3, :3], matrices[:, 3, 3] = transforms[:, :3], 1.0
+    return Vt.Matrix4dArray.FromNumpy(matrices)
+
+
+def _skeleton(stage, path, prefix, character, transforms, look, names):
+    """A SkelRoot at `path` holding the skeleton, its animation of `transforms` (T, L, 7) and the
+    collision shapes rigidly bound to the joints; returns the animation's time samples."""
+    root = UsdSkel.Root.Define(stage, path)
+    joints = joint_paths(character)
+    rest = evaluate(character, character.rest_q())
+    bind = np.concatenate([rest["link_pos"][0], rest["link_quat"][0][:, [1, 2, 3, 0]]], axis=-1)
+    skeleton = UsdSkel.Skeleton.Define(stage, path.AppendChild(names(f"{prefix}_skeleton")))
+    skeleton.CreateJointsAttr(joints)
+    skeleton.CreateJointNamesAttr([link.name for link in character.links])
+    skeleton.CreateBindTransformsAttr(_matrices(bind))
+    skeleton.CreateRestTransformsAttr(_matrices(joint_local(character, bind)))
+    animation = UsdSkel.Animation.Define(stage, path.AppendChild(names(f"{prefix}_animation")))
+    animation.CreateJointsAttr(joints)
+    animation.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0)] * character.num_links))
+    UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets([animation.GetPath()])
+    local = joint_local(character, transforms)
+    quat = local[..., 3:7]
+    # one hemisphere per joint from frame to frame, so that DCC tools interpolate the short way
+    flips = np.cumprod(np.where(np.sum(quat[1:] * quat[:-1], axis=-1) < 0, -1.0, 1.0), axis=0)
+    quat[1:] *= flips[..., None]
+    samples = [(animation.CreateTranslationsAttr().GetPath(),
+                [Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)) for frame in local[..., :3]]),
+               (animation.CreateRotationsAttr().GetPath(),
+                [Vt.QuatfArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)) for frame in quat])]
+    cache = UsdGeom.XformCache()
+    shaped = sorted({shape.link for shape in character.shapes})
+    link_names = {link: names(f"{prefix}_{character.links[link].name}") for link in shaped}  # before shapes take names
+    for link_index in shaped:
+        shapes = [shape for shape in character.shapes if shape.link == link_index]
+        xform = UsdGeom.Xform.Define(stage, path.AppendChild(link_names[link_index]))
+        xform.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*bind[link_index, :3]))
+        x, y, z, w = bind[link_index, 3:7]
+        xform.AddOrientOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Quatd(w, x, y, z))
+        for shape in shapes:
+            gprim = _shape(stage, xform.GetPath().AppendChild(names(f"{prefix}_{shape.name}")), shape, look)
+            binding = UsdSkel.BindingAPI.Apply(gprim.GetPrim())
+            binding.CreateSkeletonRel().SetTargets([skeleton.GetPath()])
+            binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([link_index]))
+            binding.CreateJointWeightsPrimvar(True, 1).Set(Vt.FloatArray([1.0]))
+            # the gprim's transform at bind time in skeleton space (the SkelRoot's own offset left out)
+            relative, _ = cache.ComputeRelativeTransform(gprim.GetPrim(), root.GetPrim())
+            binding.CreateGeomBindTransformAttr(relative)
+    return samples
+
+
 def _visibility(prim, visible: np.ndarray):
     """Visibility samples where it changes (tokens are held between samples)."""
     attribute = UsdGeom.Imageable(prim).CreateVisibilityAttr()
@@ -423,6 +517,7 @@ def _shape(stage, path, shape, look):
         gprim.AddScaleOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*shape.size))
     gprim.CreateExtentAttr([Gf.Vec3f(*(-half)), Gf.Vec3f(*half)])
     _look(gprim, look)
+    return gprim
 
 
 def _arrow(stage, path, origins, vectors, look, names):

@@ -125,7 +125,7 @@ def set_goals(env, speed, direction_deg, facing_deg=None, gaze_yaw_deg: float = 
         wp.to_torch(getattr(env.features.goals, name)).copy_(value)
 
 
-def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
+def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = False) -> dict:
     goals = read_goal_script(goal_script)
     throws = [goal for goal in goals if "throw" in goal]
     _, env, actor_critic = load_run(run_dir, 1, projectiles=1 if throws else 0)
@@ -154,7 +154,7 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str) -> dict:
         recorder.record(env.sim.state.link_transform, stiffness=env.sim.control.stiffness, damping=env.sim.control.damping,
                         target_velocity=env.features.goals.velocity.numpy(), facing=env.features.goals.facing.numpy(), **cubes)
     size = next((goal["throw"]["size"] for goal in goals if "throw" in goal), 0.2)
-    recorder.save(out, projectile_half_extent=0.5 * size)
+    recorder.save(out, projectile_half_extent=0.5 * size, skel=skel)
     return {"run_dir": run_dir, "out": out, "frames": frames, "seconds": frames * env.dt, "falls": falls}
 
 
