@@ -13,6 +13,6 @@ setup(
         "warp_regail.characters": "characters",
     },
     package_data={"warp_regail.characters": ["*.xml", "*.json", "*.md"]},
-    install_requires=["warp-lang>=1.19", "torch", "usd-core", "numpy", "pyyaml", "tensorboard", "matplotlib"],
+    install_requires=["warp-lang>=1.19", "torch", "usd-core", "numpy", "pyyaml", "tensorboard", "matplotlib", "pillow"],
     extras_require={"test": ["pytest", "mujoco>=3.2", "onnx", "onnxruntime"]},
 )

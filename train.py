@@ -149,6 +149,19 @@ def command_export_policy(args) -> dict:
     return export_policy(args.run_dir, args.out)
 
 
+def command_blender(args) -> dict:
+    from warp_regail.tools.dcc import to_blender
+
+    return to_blender(args.usd, args.out)
+
+
+def command_render(args) -> dict:
+    from warp_regail.tools.dcc import render
+
+    return render(args.usd, args.out, size=args.size, every=args.every, max_frames=args.frames, start=args.start,
+                  samples=args.samples)
+
+
 def command_eval(args) -> dict:
     from warp_regail.tools.play import evaluate
 
@@ -283,6 +296,23 @@ def build_parser() -> argparse.ArgumentParser:
     export_policy.add_argument("--out", required=True, help="output .onnx (docs/policy-onnx.md)")
     export_policy.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     export_policy.set_defaults(run=command_export_policy)
+
+    blender = commands.add_parser("blender", help="a .blend of a USD file: stage frame rate and range, ground, sun, following camera")
+    blender.add_argument("usd", help="a USD file of export or play")
+    blender.add_argument("--out", help="output .blend (default: beside the USD file)")
+    blender.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    blender.set_defaults(run=command_blender)
+
+    preview = commands.add_parser("render", help="a preview of a USD file (Blender's Cycles on the CPU) as .png, .gif or .mp4")
+    preview.add_argument("usd", help="a USD file of export or play")
+    preview.add_argument("--out", required=True, help="output .png (one frame), .gif or .mp4")
+    preview.add_argument("--size", type=int, nargs=2, default=[320, 240], metavar=("WIDTH", "HEIGHT"))
+    preview.add_argument("--every", type=int, default=1, help="render every N-th frame (default 1)")
+    preview.add_argument("--frames", type=int, help="at most this many frames (default: to the end)")
+    preview.add_argument("--start", type=int, help="first frame (default: the stage's start)")
+    preview.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel (default 16)")
+    preview.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    preview.set_defaults(run=command_render)
 
     evaluation = commands.add_parser("eval", help="measure a trained policy: speed ratio (Fig. 8), direction error, falls")
     evaluation.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
