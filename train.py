@@ -140,7 +140,7 @@ def command_play(args) -> dict:
 
     if args.seconds <= 0:
         raise _input_error(f"--seconds must be positive, got {args.seconds}")
-    return play(args.run_dir, args.goals, args.seconds, args.out, skel=args.skel)
+    return play(args.run_dir, args.goals, args.seconds, args.out, skel=args.skel, bvh=args.bvh)
 
 
 def command_export_policy(args) -> dict:
@@ -288,11 +288,12 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--seconds", type=float, default=10.0)
     play.add_argument("--out", required=True, help="output .usd or .usda")
     play.add_argument("--skel", action="store_true", help="a UsdSkel skeleton and animation (for retargeting) instead of one Xform per link")
+    play.add_argument("--bvh", help="also write the rollout as BVH on the character's own skeleton (y up, cm)")
     play.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     play.set_defaults(run=command_play)
 
     export_policy = commands.add_parser("export-policy", help="write a trained policy with its normaliser and action mapping as ONNX")
-    export_policy.add_argument("--run-dir", required=True)
+    export_policy.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
     export_policy.add_argument("--out", required=True, help="output .onnx (docs/policy-onnx.md)")
     export_policy.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     export_policy.set_defaults(run=command_export_policy)

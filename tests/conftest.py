@@ -47,3 +47,33 @@ def kinematic_state(character, q, qd, device):
     forward_kinematics(model, state)
     link_velocities(model, state)
     return model, state
+
+
+SMALL_RUN = ["device=cpu", "env.num_envs=2", "networks.policy_hidden=[32,32]", "networks.critic_hidden=[32]"]
+
+
+def random_policy_run(run_dir, overrides=()):
+    """A run directory by hand: the CPU walk config and a policy with random weights whose normaliser
+    has seen observations spread far from 0 (so that its mean and std matter)."""
+    import torch
+
+    from warp_regail.config import load_config, save_config
+    from warp_regail.learn.checkpoint import save_checkpoint
+    from warp_regail.learn.networks import ActorCritic
+    from warp_regail.runner import CHECKPOINT, make_env
+
+    run_dir.mkdir()
+    config = load_config(os.path.join(HERE, "..", "configs", "humanoid_walk_cpu.yaml"), SMALL_RUN + list(overrides))
+    save_config(config, str(run_dir / "config.yaml"))
+    env = make_env(config)
+    observations = env.reset()
+    torch.manual_seed(1)
+    actor_critic = ActorCritic(observations["policy"].shape[1], observations["critic"].shape[1], env.num_actions,
+                               config.networks, config.normalizer)
+    with torch.no_grad():
+        for parameter in actor_critic.policy.parameters():
+            parameter.normal_(0.0, 0.3)
+    size = observations["policy"].shape[1]
+    actor_critic.policy_normalizer.update(torch.randn(256, size) * torch.rand(size) * 3 + torch.randn(size))
+    save_checkpoint(str(run_dir / CHECKPOINT), {"actor_critic": actor_critic}, {"samples": 0})
+    return run_dir

@@ -8,41 +8,17 @@ import pytest
 import torch
 import warp as wp
 
-from test_cli import ROOT, train
+from conftest import random_policy_run
+from test_cli import train
 
 ort = pytest.importorskip("onnxruntime", reason="onnxruntime is a test extra (pip install -e '.[test]')")
 pytest.importorskip("onnx", reason="onnx is a test extra (pip install -e '.[test]')")
 
-from warp_regail.config import load_config, save_config  # noqa: E402
 from warp_regail.kernels import control as control_kernels  # noqa: E402
-from warp_regail.learn.checkpoint import save_checkpoint  # noqa: E402
-from warp_regail.learn.networks import ActorCritic  # noqa: E402
-from warp_regail.runner import CHECKPOINT, make_env  # noqa: E402
 from warp_regail.task.env import action_layout  # noqa: E402
 from warp_regail.tools.play import load_run  # noqa: E402
 
-SMALL = ["device=cpu", "env.num_envs=2", "networks.policy_hidden=[32,32]", "networks.critic_hidden=[32]"]
 STEPS = 6
-
-
-def make_run(run_dir, overrides=()):
-    """A run directory by hand: the CPU walk config and a policy with random weights whose normaliser
-    has seen observations spread far from 0 (so that its mean and std matter)."""
-    run_dir.mkdir()
-    config = load_config(f"{ROOT}/configs/humanoid_walk_cpu.yaml", SMALL + list(overrides))
-    save_config(config, str(run_dir / "config.yaml"))
-    env = make_env(config)
-    observations = env.reset()
-    torch.manual_seed(1)
-    actor_critic = ActorCritic(observations["policy"].shape[1], observations["critic"].shape[1], env.num_actions,
-                               config.networks, config.normalizer)
-    with torch.no_grad():
-        for parameter in actor_critic.policy.parameters():
-            parameter.normal_(0.0, 0.3)
-    size = observations["policy"].shape[1]
-    actor_critic.policy_normalizer.update(torch.randn(256, size) * torch.rand(size) * 3 + torch.randn(size))
-    save_checkpoint(str(run_dir / CHECKPOINT), {"actor_critic": actor_critic}, {"samples": 0})
-    return run_dir
 
 
 def export(run_dir, tmp_path):
@@ -66,7 +42,7 @@ def kernel_servo(character, actions, fixed_gains):
 
 @pytest.mark.parametrize("fixed_gains", [False, True])
 def test_onnxruntime_equals_torch_and_the_action_kernel(tmp_path, fixed_gains):
-    run_dir = make_run(tmp_path / "run", [f"env.fixed_gains={str(fixed_gains).lower()}"])
+    run_dir = random_policy_run(tmp_path / "run", [f"env.fixed_gains={str(fixed_gains).lower()}"])
     session, report = export(run_dir, tmp_path)
     assert [i.name for i in session.get_inputs()] == ["observation"]
     assert [o.name for o in session.get_outputs()] == ["action", "target", "stiffness", "damping"]
@@ -89,7 +65,7 @@ def test_onnxruntime_equals_torch_and_the_action_kernel(tmp_path, fixed_gains):
 
 
 def test_simulator_driven_by_onnx_reproduces_the_torch_rollout(tmp_path):
-    run_dir = make_run(tmp_path / "run")
+    run_dir = random_policy_run(tmp_path / "run")
     session, _ = export(run_dir, tmp_path)
     rollouts = []
     for use_onnx in (False, True):
@@ -113,6 +89,6 @@ def test_simulator_driven_by_onnx_reproduces_the_torch_rollout(tmp_path):
 
 
 def test_bad_output_path_gives_a_one_line_error(tmp_path):
-    run_dir = make_run(tmp_path / "run")
+    run_dir = random_policy_run(tmp_path / "run")
     result = train("export-policy", "--run-dir", str(run_dir), "--out", str(tmp_path / "policy.pt"))
     assert result.returncode == 1 and result.stderr.count("\n") == 1 and "must end in .onnx" in result.stderr, result.stderr

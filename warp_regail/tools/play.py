@@ -12,6 +12,7 @@ import torch
 import warp as wp
 import yaml
 
+from ..assets.motion import Clip, joint_layout, save_bvh
 from ..config import load_config
 from ..errors import InputError
 from ..learn.checkpoint import load_checkpoint
@@ -125,7 +126,11 @@ def set_goals(env, speed, direction_deg, facing_deg=None, gaze_yaw_deg: float = 
         wp.to_torch(getattr(env.features.goals, name)).copy_(value)
 
 
-def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = False) -> dict:
+def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = False, bvh: str | None = None) -> dict:
+    """Drive the policy with the goal script for `seconds` and record it to USD at `out` (`skel`: as
+    UsdSkel); `bvh`: the same rollout's q as a BVH file on the character's own skeleton too."""
+    if bvh is not None and not bvh.lower().endswith(".bvh"):
+        raise InputError(f"BVH output {bvh} must end in .bvh")
     goals = read_goal_script(goal_script)
     throws = [goal for goal in goals if "throw" in goal]
     _, env, actor_critic = load_run(run_dir, 1, projectiles=1 if throws else 0)
@@ -133,6 +138,7 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = 
     if frames < 1:
         raise InputError(f"--seconds {seconds} is shorter than one control step ({env.dt:.4f} s)")
     recorder = Recorder(env.character, frames, 1.0 / env.dt)
+    q = np.zeros((frames, env.character.nq))
     observations, current, falls, pulling = env.observations(), {}, 0, None
     for frame in range(frames):
         t = frame * env.dt
@@ -153,9 +159,15 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = 
             cubes = {"projectile_transform": env.sim.projectile_transform_array, "projectile_active": env.sim.projectile_active_array}
         recorder.record(env.sim.state.link_transform, stiffness=env.sim.control.stiffness, damping=env.sim.control.damping,
                         target_velocity=env.features.goals.velocity.numpy(), facing=env.features.goals.facing.numpy(), **cubes)
+        q[frame] = env.q[0].cpu().numpy()
     size = next((goal["throw"]["size"] for goal in goals if "throw" in goal), 0.2)
     recorder.save(out, projectile_half_extent=0.5 * size, skel=skel)
-    return {"run_dir": run_dir, "out": out, "frames": frames, "seconds": frames * env.dt, "falls": falls}
+    report = {"run_dir": run_dir, "out": out, "frames": frames, "seconds": frames * env.dt, "falls": falls}
+    if bvh is not None:
+        character = env.character
+        save_bvh(Clip(character.name, joint_layout(character), 1.0 / env.dt, False, q[:, :3], q[:, 3:7], q[:, 7:]), character, bvh)
+        report["bvh"] = bvh
+    return report
 
 
 def follow(env, actor_critic, seconds: float, speed, direction_deg, facing_deg=0.0) -> dict:
