@@ -1,2 +1,4 @@
 """What `train.py` runs besides training: `validate` (against MuJoCo), `stress`, `play` and `eval`
-scenarios, and the physics benchmark. The top of the pipeline: may import any part of the package."""
+scenarios, the physics benchmark, `plot`, `ship`, `export-policy` (ONNX), and `blender` / `render`
+(dcc.py, which runs blender_scene.py inside Blender's own python). The top of the pipeline: may
+import any part of the package."""
