@@ -1,7 +1,7 @@
 """Joint-space dynamics of a free-rooted tree of 1- and 3-DOF Euler joints, one thread per env:
 spatial inertias, RNEA bias forces C(q, qd), their velocity derivative D = ∂C/∂qd, recursive CRBA mass
 matrix H(q), the stable-PD servo terms, and the LU factor/solve of the step matrix
-G = H~ + θ h D, H~ = H + diag(h (kd + d) + h² kp).
+G = H~ + θ h D, H~ = H + diag(h (kd + d) + h² (kp + k)) with passive damping d and springs k.
 
 Generalised velocities follow MuJoCo: qd[0:3] = world velocity of the root origin, qd[3:6] = root
 angular velocity in the root frame, then Euler rates. Spatial vectors are (angular, linear) in world
@@ -214,6 +214,8 @@ def stable_pd(
     dof_damping_max: wp.array(dtype=float),
     dof_torque_limit: wp.array(dtype=float),
     dof_damping: wp.array(dtype=float),
+    dof_spring_stiffness: wp.array(dtype=float),
+    dof_spring_ref: wp.array(dtype=float),
     h: float,
     # outputs
     applied_torque: wp.array2d(dtype=float),
@@ -223,7 +225,9 @@ def stable_pd(
     """Stable PD (Tan, Liu, Turk 2011) per DOF: the servo acts on the predicted pose q + h·qd, and its
     implicit part enters H~ = H + diag(h (kd + d) + h² kp). Only the explicit torque
     τ = kp (q* − q − h qd) − kd qd is clamped to ±torque_limit; the implicit response h² kp qdd + h kd qdd
-    is not (as in Newton's FeatherPGS), so the total servo torque can exceed the limit by that part."""
+    is not (as in Newton's FeatherPGS), so the total servo torque can exceed the limit by that part.
+    Passive joint forces are MuJoCo's qfrc_passive: damping −d qd and the spring −k (q − q_ref), the spring
+    stable like the servo (on q + h qd, h² k in H~), the damping implicit (h d in H~)."""
     env, column = wp.tid()
     if column < 6:
         inertia_diagonal[env, column] = 0.0
@@ -236,8 +240,10 @@ def stable_pd(
     limit = dof_torque_limit[i]
     tau = wp.clamp(kp * (target[env, i] - q[env, 7 + i] - h * rate) - kd * rate, -limit, limit)
     applied_torque[env, i] = tau
-    inertia_diagonal[env, column] = h * (kd + dof_damping[i]) + h * h * kp
-    rhs[env, column] = tau - dof_damping[i] * rate - bias_force[env, column]
+    spring = dof_spring_stiffness[i]
+    inertia_diagonal[env, column] = h * (kd + dof_damping[i]) + h * h * (kp + spring)
+    passive = -dof_damping[i] * rate - spring * (q[env, 7 + i] + h * rate - dof_spring_ref[i])
+    rhs[env, column] = tau + passive - bias_force[env, column]
 
 
 @wp.kernel

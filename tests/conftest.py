@@ -21,6 +21,7 @@ def shared_data(name):
     return path
 DEVICES = ["cpu"] + (["cuda"] if wp.is_cuda_available() else [])
 CHARACTERS = ["humanoid", "quadruped", os.path.join(DATA, "thirdparty_humanoid.xml")]
+FEATURES = os.path.join(DATA, "byoc_features.xml")  # one file with each feature of the bring-your-own-character subset
 
 
 @pytest.fixture(params=DEVICES)

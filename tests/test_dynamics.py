@@ -5,11 +5,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from conftest import CHARACTERS, random_state
+from conftest import CHARACTERS, FEATURES, random_state
 from warp_regail import load_character
 from warp_regail.sim.simulator import Simulator
 
 STATES = 6
+WITH_PASSIVE = CHARACTERS + [FEATURES]  # FEATURES: passive springs and damping, cylinders, ellipsoids, 2-hinge bodies
 
 
 def oracle(character, integrator=None, timestep=None):
@@ -53,6 +54,7 @@ def setup(request, device):
     return character, simulator, q, qd
 
 
+@pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_mass_matrix_matches_mujoco(setup):
     character, simulator, q, qd = setup
     model, data = oracle(character)
@@ -62,6 +64,7 @@ def test_mass_matrix_matches_mujoco(setup):
         assert np.abs(ours[i] - mass).max() <= 1e-5 * np.abs(mass).max()
 
 
+@pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_bias_forces_match_mujoco(setup):
     character, simulator, q, qd = setup
     model, data = oracle(character)
@@ -111,6 +114,7 @@ def test_bias_velocity_derivative_matches_mujoco_differences(setup):
         assert np.abs(ours[i] - expected).max() <= 1e-4 * np.abs(expected).max()
 
 
+@pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_forward_acceleration_matches_mujoco(setup):
     character, simulator, q, qd = setup
     model, data = oracle(character)
@@ -121,6 +125,10 @@ def test_forward_acceleration_matches_mujoco(setup):
         mujoco.mj_forward(model, data)
         error = np.abs(ours[i] - data.qacc).max()
         assert error <= 1e-3 or error <= 1e-4 * np.abs(data.qacc).max()
+        if character.dof_array("damping").any() or character.dof_array("spring_stiffness").any():
+            passive = np.zeros(model.nv)  # what MuJoCo's joint damping and springs add to qacc: far above our error
+            mujoco.mj_solveM(model, data, passive.reshape(1, -1), data.qfrc_passive.reshape(1, -1))
+            assert error < 0.01 * np.abs(passive).max()
 
 
 @pytest.mark.parametrize("theta, integrator", [(0.0, mujoco.mjtIntegrator.mjINT_EULER),
@@ -144,9 +152,10 @@ def test_trajectory_matches_mujoco_integrator(setup, theta, integrator):
         assert np.abs(final_qd[i] - data.qvel).max() <= 1e-3 * max(1.0, np.abs(data.qvel).max())
 
 
+@pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_stable_pd_substep_matches_numpy_reference(setup):
-    """One substep with servos at random gains: qd⁺ = qd + h G⁻¹(τ − C − d qd) with
-    G = M + diag(h (kd + d) + h² kp) + θ h ∂C/∂qd and τ = clip(kp (q* − q − h qd) − kd qd), from MuJoCo."""
+    """One substep with servos at random gains: qd⁺ = qd + h G⁻¹(τ − C − d qd − k (q + h qd − q_ref)) with
+    G = M + diag(h (kd + d) + h² (kp + k)) + θ h ∂C/∂qd and τ = clip(kp (q* − q − h qd) − kd qd), from MuJoCo."""
     character, simulator, q, qd = setup
     h, theta = 1.0 / 240.0, simulator.implicit_coriolis
     model, data = oracle(character)
@@ -161,15 +170,16 @@ def test_stable_pd_substep_matches_numpy_reference(setup):
     ours.set_targets(target, kp, kd)
     ours.substep()
     passive = character.dof_array("damping")
+    spring, spring_ref = character.dof_array("spring_stiffness"), character.dof_array("spring_ref")
     limit = character.dof_array("torque_limit")
     for i in range(STATES):
         mass, bias = evaluate(model, data, q[i], qd[i])
         rate = qd[i, 6:]
         tau = np.clip(kp[i] * (target[i] - q[i, 7:] - h * rate) - kd[i] * rate, -limit, limit)
         step = mass + theta * h * bias_derivative(model, data, q[i], qd[i])
-        step[6:, 6:] += np.diag(h * (kd[i] + passive) + h * h * kp[i])
+        step[6:, 6:] += np.diag(h * (kd[i] + passive) + h * h * (kp[i] + spring))
         force = -bias
-        force[6:] += tau - passive * rate
+        force[6:] += tau - passive * rate - spring * (q[i, 7:] + h * rate - spring_ref)
         velocity = qd[i] + h * np.linalg.solve(step, force)
         position = q[i].copy()
         mujoco.mj_integratePos(model, position, velocity, h)

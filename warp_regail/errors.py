@@ -6,7 +6,13 @@ class InputError(ValueError):
 
 
 class CharacterError(InputError):
-    """A character file is malformed or outside the supported MJCF subset."""
+    """A character file is malformed or outside the supported MJCF subset. `problems` lists every problem
+    found in the file (one 'file:line: <element>: what' string each); the message is a summary line then
+    one problem per line."""
+
+    def __init__(self, message: str, problems: list | None = None):
+        super().__init__(message)
+        self.problems = list(problems) if problems else [message]
 
 
 USER_ERRORS = (InputError, FileNotFoundError, PermissionError, IsADirectoryError)

@@ -7,13 +7,15 @@ classes, so that every error can name the file, the element and its line.
 from __future__ import annotations
 
 import math
+import os
 import xml.parsers.expat
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import CharacterError
-from .rotations import quat_from_axis_angle, quat_from_z_to
+from .rotations import matrix_to_quat, quat_from_axis_angle, quat_from_z_to, quat_multiply, quat_to_matrix
 
 
 @dataclass
@@ -23,21 +25,52 @@ class Element:
     line: int
     children: list = field(default_factory=list)
     parent: "Element | None" = None
+    file: str = ""  # the file the element was read from (an <include>d one, or the main file)
 
     def where(self, path: str) -> str:
         name = self.attrib.get("name")
         label = f"<{self.tag} name='{name}'>" if name else f"<{self.tag}>"
-        return f"{path}:{self.line}: {label}"
+        return f"{self.file or path}:{self.line}: {label}"
 
 
 def parse_xml(path: str) -> Element:
-    """Parse `path` into Elements that remember their line numbers."""
+    """Parse `path` into Elements that remember their file and line; each `<include file=.../>` is
+    replaced by the children of the included file's <mujoco> (its path relative to the main file's
+    directory, as MuJoCo resolves it)."""
+    root = _parse_one(path)
+    _expand_includes(root, os.path.dirname(path), (os.path.abspath(path),))
+    return root
+
+
+def _expand_includes(element: Element, base: str, chain: tuple):
+    expanded = []
+    for child in element.children:
+        if child.tag != "include":
+            _expand_includes(child, base, chain)
+            expanded.append(child)
+            continue
+        if "file" not in child.attrib:
+            raise CharacterError(f"{child.where('')}: <include> needs a file attribute")
+        target = os.path.join(base, child.attrib["file"])
+        if os.path.abspath(target) in chain:
+            raise CharacterError(f"{child.where('')}: includes {child.attrib['file']} again (an include cycle)")
+        if not os.path.exists(target):
+            raise CharacterError(f"{child.where('')}: included file {target} not found (paths are relative to the main file's directory)")
+        included = _parse_one(target)
+        _expand_includes(included, base, chain + (os.path.abspath(target),))
+        for grandchild in included.children:
+            grandchild.parent = element
+            expanded.append(grandchild)
+    element.children = expanded
+
+
+def _parse_one(path: str) -> Element:
     parser = xml.parsers.expat.ParserCreate()
     stack: list[Element] = []
     root: list[Element] = []
 
     def start(tag, attrib):
-        element = Element(tag, dict(attrib), parser.CurrentLineNumber, parent=stack[-1] if stack else None)
+        element = Element(tag, dict(attrib), parser.CurrentLineNumber, parent=stack[-1] if stack else None, file=path)
         if stack:
             stack[-1].children.append(element)
         else:
@@ -92,7 +125,7 @@ class Defaults:
         if name is None:
             ancestor = element.parent
             while ancestor is not None and name is None:
-                if ancestor.tag == "body":
+                if ancestor.tag in ("body", "frame"):
                     name = ancestor.attrib.get("childclass")
                 ancestor = ancestor.parent
         name = name or "main"
@@ -106,47 +139,87 @@ class Defaults:
 
 # Elements that carry nothing for the simulation (rendering, sensors, keyframes): read past them.
 IGNORED = {"visual", "statistic", "size", "asset", "light", "camera", "site", "sensor", "keyframe", "extension"}
+# Elements outside the subset, with what to do instead (the rejection names the element and its line).
+UNSUPPORTED = {
+    "tendon": "tendons are not simulated: remove <tendon> (and actuators on tendons); couple joints in the policy instead",
+    "equality": "equality constraints are not simulated: remove <equality> (weld bodies by giving them no joint)",
+    "flexcomp": "deformables are not simulated: remove the element",
+    "deformable": "deformables are not simulated: remove the element",
+    "composite": "composites are not simulated: remove the element",
+}
+ORIENTATIONS = ("quat", "axisangle", "zaxis", "euler", "xyaxes")
+_POSE = {"pos", *ORIENTATIONS}
 # Attributes per element: those we read, plus those that only affect rendering or MuJoCo's own solver.
 ATTRIBUTES = {
     "mujoco": {"model"},
-    "compiler": {"angle", "inertiafromgeom", "autolimits", "meshdir", "texturedir", "assetdir", "balanceinertia"},
+    "compiler": {"angle", "inertiafromgeom", "autolimits", "meshdir", "texturedir", "assetdir", "balanceinertia",
+                 "eulerseq", "discardvisual", "strippath"},
     "option": {"timestep", "gravity", "integrator", "iterations", "solver", "tolerance", "cone", "impratio",
                "ls_iterations", "noslip_iterations", "jacobian", "density", "viscosity", "wind"},
     "flag": None,  # <option><flag .../>: MuJoCo solver switches
-    "body": {"name", "pos", "quat", "axisangle", "zaxis", "childclass", "user"},
+    "body": {"name", "childclass", "user"} | _POSE,
+    "frame": {"name", "childclass"} | _POSE,
     "freejoint": {"name", "group", "align"},
     "joint": {"name", "type", "axis", "pos", "range", "limited", "armature", "damping", "stiffness", "class",
               "frictionloss", "ref", "springref", "solreflimit", "solimplimit", "margin", "group", "user",
               "actuatorfrcrange", "actuatorfrclimited"},
-    "geom": {"name", "type", "size", "fromto", "pos", "quat", "axisangle", "zaxis", "density", "mass", "class",
-             "rgba", "material", "group", "contype", "conaffinity", "condim", "friction", "solref", "solimp",
-             "margin", "gap", "priority", "solmix", "user"},
-    "inertial": {"pos", "quat", "mass", "diaginertia", "fullinertia"},
+    "geom": {"name", "type", "size", "fromto", "density", "mass", "class", "rgba", "material", "group", "contype",
+             "conaffinity", "condim", "friction", "solref", "solimp", "margin", "gap", "priority", "solmix", "user",
+             "mesh"} | _POSE,
+    "inertial": {"mass", "diaginertia", "fullinertia"} | _POSE,
     "position": {"name", "joint", "kp", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
+                 "gear", "user", "group"},
+    "velocity": {"name", "joint", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
                  "gear", "user", "group"},
     "motor": {"name", "joint", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class",
               "user", "group"},
+    "general": {"name", "joint", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class", "user",
+                "group", "gaintype", "biastype", "gainprm", "biasprm", "dyntype"},
+    "exclude": {"name", "body1", "body2"},
     "text": {"name", "data"},
     "numeric": {"name", "data", "size"},
 }
 
+
 class AttributeReader:
-    """Attribute parsing of one MJCF file with errors that name the file, line and element."""
+    """Attribute parsing of one MJCF file with errors that name the file, line and element. Problems are
+    collected (`collecting`) so that one run reports all of them; `warnings` are what was read with a
+    stated default or approximation."""
 
     def __init__(self, path: str):
         self.path = path
         self.angle_scale = math.pi / 180.0  # MuJoCo's default compiler angle unit is degrees
+        self.euler_sequence = "xyz"  # MuJoCo's default compiler eulerseq
+        self.problems: list[str] = []
+        self.warnings: list[str] = []
 
     def error(self, element: Element, message: str):
         return CharacterError(f"{element.where(self.path)}: {message}")
 
+    def warn(self, element: Element, message: str):
+        self.warnings.append(f"{element.where(self.path)}: {message}")
+
+    @contextmanager
+    def collecting(self):
+        """Record a CharacterError raised inside the block as one problem and carry on after it."""
+        try:
+            yield
+        except CharacterError as error:
+            self.problems.extend(error.problems)
+
+    def raise_problems(self):
+        if self.problems:
+            count = len(self.problems)
+            summary = f"{self.path}: {count} problem{'s' if count > 1 else ''} (all listed, fix them in one go)"
+            raise CharacterError("\n".join([summary] + [f"  {p}" for p in self.problems]), self.problems)
+
     def check_attributes(self, element: Element, attrs: dict):
         allowed = ATTRIBUTES.get(element.tag)
-        if allowed is None:
-            return
-        for key in attrs:
-            if key not in allowed:
-                raise self.error(element, f"attribute '{key}' is not supported by warp-regail's MJCF subset")
+        unknown = [key for key in attrs if allowed is not None and key not in allowed]
+        if unknown:
+            names = ", ".join(f"'{key}'" for key in unknown)
+            self.problems.append(f"{element.where(self.path)}: attribute{'s' if len(unknown) > 1 else ''} {names} "
+                                 "not supported by warp-regail's MJCF subset (remove it)")
 
     def floats(self, element: Element, attrs: dict, key: str, count: int | None = None, default=None):
         if key not in attrs:
@@ -164,7 +237,9 @@ class AttributeReader:
         return values
 
     def orientation(self, element: Element, attrs: dict) -> np.ndarray:
-        given = [k for k in ("quat", "axisangle", "zaxis", "euler", "xyaxes") if k in attrs]
+        """quat, axisangle, zaxis, euler (compiler eulerseq: lower case about moving axes, upper case about
+        fixed ones) or xyaxes, as MuJoCo's compiler turns them into a unit quaternion (w, x, y, z)."""
+        given = [k for k in ORIENTATIONS if k in attrs]
         if len(given) > 1:
             raise self.error(element, f"orientation given twice ({', '.join(given)})")
         if not given:
@@ -178,7 +253,72 @@ class AttributeReader:
             return q / norm
         if key == "axisangle":
             v = self.floats(element, attrs, "axisangle", 4)
+            if np.linalg.norm(v[:3]) < 1e-12:
+                raise self.error(element, "axisangle has a zero axis")
             return quat_from_axis_angle(v[:3], v[3] * self.angle_scale)
         if key == "zaxis":
-            return quat_from_z_to(self.floats(element, attrs, "zaxis", 3))
-        raise self.error(element, f"orientation '{key}' is not supported (use quat, axisangle or zaxis)")
+            z = self.floats(element, attrs, "zaxis", 3)
+            if np.linalg.norm(z) < 1e-12:
+                raise self.error(element, "zaxis has zero length")
+            return quat_from_z_to(z)
+        if key == "euler":
+            q = np.array([1.0, 0.0, 0.0, 0.0])
+            for axis, angle in zip(self.euler_sequence, self.floats(element, attrs, "euler", 3) * self.angle_scale):
+                rotation = quat_from_axis_angle(np.eye(3)["xyz".index(axis.lower())], angle)
+                q = quat_multiply(q, rotation) if axis.islower() else quat_multiply(rotation, q)
+            return q
+        values = self.floats(element, attrs, "xyaxes", 6)
+        x, y = values[:3], values[3:]
+        if np.linalg.norm(x) < 1e-12:
+            raise self.error(element, "xyaxes has a zero x axis")
+        x = x / np.linalg.norm(x)
+        y = y - x * np.dot(x, y)
+        if np.linalg.norm(y) < 1e-12:
+            raise self.error(element, "xyaxes: the y axis is parallel to the x axis")
+        y = y / np.linalg.norm(y)
+        return matrix_to_quat(np.stack([x, y, np.cross(x, y)], axis=1))
+
+    def set_compiler(self, element: Element):
+        angle = element.attrib.get("angle", "degree")
+        if angle not in ("degree", "radian"):
+            raise self.error(element, f"angle='{angle}' must be degree or radian")
+        self.angle_scale = 1.0 if angle == "radian" else math.pi / 180.0
+        sequence = element.attrib.get("eulerseq", "xyz")
+        if len(sequence) != 3 or any(c not in "xyzXYZ" for c in sequence):
+            raise self.error(element, f"eulerseq='{sequence}' must be three of x, y, z (X, Y, Z: fixed axes)")
+        self.euler_sequence = sequence
+
+    def flatten_frames(self, element: Element, defaults) -> None:
+        """Replace every <frame> below `element` by its children, its pose composed into theirs (bodies and
+        geoms get explicit pos and quat; a geom's fromto is moved), its childclass passed on."""
+        children = []
+        for child in element.children:
+            if child.tag != "frame":
+                self.flatten_frames(child, defaults)
+                children.append(child)
+                continue
+            with self.collecting():
+                self.check_attributes(child, child.attrib)
+                self.flatten_frames(child, defaults)
+                pos, quat = self.floats(child, child.attrib, "pos", 3, [0, 0, 0]), self.orientation(child, child.attrib)
+                rotation = quat_to_matrix(quat)
+                for inner in child.children:
+                    if inner.tag == "joint":
+                        raise self.error(inner, "a joint inside a <frame>: MuJoCo allows none; move it into the body")
+                    if inner.tag in ("body", "geom"):
+                        attrs = defaults.attributes(inner)
+                        if inner.tag == "geom" and "fromto" in attrs:
+                            ends = self.floats(inner, attrs, "fromto", 6).reshape(2, 3) @ rotation.T + pos
+                            inner.attrib["fromto"] = " ".join(repr(float(v)) for v in ends.ravel())
+                        else:
+                            inner_pos = pos + rotation @ self.floats(inner, attrs, "pos", 3, [0, 0, 0])
+                            inner_quat = quat_multiply(quat, self.orientation(inner, attrs))
+                            for key in ORIENTATIONS:
+                                inner.attrib.pop(key, None)
+                            inner.attrib["pos"] = " ".join(repr(float(v)) for v in inner_pos)
+                            inner.attrib["quat"] = " ".join(repr(float(v)) for v in inner_quat)
+                    if "childclass" in child.attrib:
+                        inner.attrib.setdefault("childclass" if inner.tag == "body" else "class", child.attrib["childclass"])
+                    inner.parent = element
+                    children.append(inner)
+        element.children = children

@@ -8,9 +8,17 @@ import os
 
 import numpy as np
 
-from .character import CHARACTER_DIR, SHAPES, Character, Joint, Link, Shape, shape_mass_from_given, shape_mass_inertia
-from .mjcf import IGNORED, AttributeReader, CharacterError, Defaults, Element, parse_xml
-from .rotations import quat_from_z_to, quat_to_matrix
+from .character import (CHARACTER_DIR, MASS_SHAPES, Character, Joint, Link, Shape, collision_shape, shape_mass_from_given,
+                        shape_mass_inertia)
+from .mjcf import IGNORED, UNSUPPORTED, AttributeReader, CharacterError, Defaults, Element, parse_xml
+from .rotations import matrix_to_quat, quat_from_z_to, quat_multiply, quat_to_matrix
+
+DEFAULT_RANGE_DEG = 180.0  # a hinge without range: ±180°, a full turn (what MuJoCo allows unlimited), with a warning
+# Servo maxima of a DOF driven only by torque (motor, general, velocity): the bundled humanoid's ratios, i.e.
+# kp_max saturates the torque limit SERVO_SATURATION_RAD off target and kd_max = SERVO_DAMPING_RATIO_S · kp_max.
+SERVO_SATURATION_RAD = 0.4
+SERVO_DAMPING_RATIO_S = 0.1
+GEOM_UNSUPPORTED = "replace it by capsules, boxes or spheres (a fromto capsule along the bone) and keep its mass with an <inertial>"
 
 
 def character_path(name_or_path: str) -> str:
@@ -30,7 +38,8 @@ def load_character(name_or_path: str) -> Character:
 
 
 class MjcfReader(AttributeReader):
-    """One MJCF file -> Character: bodies, joints, geoms, inertia, actuators, custom fields."""
+    """One MJCF file -> Character: bodies, joints, geoms, inertia, actuators, custom fields. Every problem
+    of the file is collected and raised together as one CharacterError (`problems` lists them)."""
 
     def __init__(self, path: str):
         super().__init__(path)
@@ -40,50 +49,62 @@ class MjcfReader(AttributeReader):
         self.links: list[Link] = []
         self.joints: list[Joint] = []
         self.shapes: list[Shape] = []
+        self.geom_masses: dict[int, list] = {}  # link -> [(mass kind, size, pos, quat, element)]
         self.hinges: dict[str, tuple[int, int, Element]] = {}  # hinge name -> (joint, dof within joint, element)
+        self.skipped: set[str] = set()  # names of bodies and joints that failed (already reported)
+        self.servo_inferred: list[str] = []
         self.num_dofs = 0
 
     # -- top level
     def read(self) -> Character:
         worldbody = None
-        actuators: list[Element] = []
-        custom: list[Element] = []
+        actuators, custom, contact = [], [], []
         timestep, gravity = 1.0 / 240.0, np.array([0.0, 0.0, -9.81])
         for element in self.root.children:
-            self.check_attributes(element, element.attrib)
-            if element.tag == "compiler":
-                angle = element.attrib.get("angle", "degree")
-                if angle not in ("degree", "radian"):
-                    raise self.error(element, f"angle='{angle}' must be degree or radian")
-                self.angle_scale = 1.0 if angle == "radian" else math.pi / 180.0
-                self.inertia_from_geom = element.attrib.get("inertiafromgeom", "auto")
-            elif element.tag == "option":
-                timestep = float(self.floats(element, element.attrib, "timestep", 1, [timestep])[0])
-                gravity = self.floats(element, element.attrib, "gravity", 3, gravity)
-                for child in element.children:
-                    if child.tag != "flag":
-                        raise self.error(child, "unsupported element inside <option>")
-            elif element.tag == "worldbody":
-                if worldbody is not None:
-                    raise self.error(element, "a second <worldbody>")
-                worldbody = element
-            elif element.tag == "actuator":
-                actuators.extend(element.children)
-            elif element.tag == "custom":
-                custom.extend(element.children)
-            elif element.tag == "default" or element.tag in IGNORED:
-                continue
-            else:
-                raise self.error(element, "element is not supported by warp-regail's MJCF subset")
+            with self.collecting():
+                self.check_attributes(element, element.attrib)
+                if element.tag == "compiler":
+                    self.set_compiler(element)
+                    self.inertia_from_geom = element.attrib.get("inertiafromgeom", "auto")
+                elif element.tag == "option":
+                    for child in element.children:
+                        if child.tag != "flag":
+                            self.problems.append(f"{child.where(self.path)}: unsupported element inside <option>")
+                    timestep = float(self.floats(element, element.attrib, "timestep", 1, [timestep])[0])
+                    gravity = self.floats(element, element.attrib, "gravity", 3, gravity)
+                elif element.tag == "worldbody":
+                    if worldbody is not None:
+                        raise self.error(element, "a second <worldbody>")
+                    worldbody = element
+                elif element.tag in ("actuator", "custom", "contact"):
+                    {"actuator": actuators, "custom": custom, "contact": contact}[element.tag].extend(element.children)
+                elif element.tag in UNSUPPORTED:
+                    raise self.error(element, UNSUPPORTED[element.tag])
+                elif element.tag != "default" and element.tag not in IGNORED:
+                    raise self.error(element, "element is not supported by warp-regail's MJCF subset")
         if worldbody is None:
-            raise CharacterError(f"{self.path}: no <worldbody>")
-        self.read_worldbody(worldbody)
+            self.problems.append(f"{self.path}: no <worldbody>")
+        else:
+            self.flatten_frames(worldbody, self.defaults)
+            with self.collecting():
+                self.read_worldbody(worldbody)
         for element in actuators:
-            self.read_actuator(element)
+            with self.collecting():
+                self.read_actuator(element)
+        self.infer_servos()
+        if not self.links:
+            self.raise_problems()
         name = self.root.attrib.get("model") or os.path.splitext(os.path.basename(self.path))[0]
         character = Character(name, self.path, self.links, self.joints, self.shapes, timestep=timestep, gravity=gravity)
-        self.read_custom(custom, character)
+        for element in contact:
+            with self.collecting():
+                self.read_contact(element, character)
+        with self.collecting():
+            self.read_custom(custom, character)
         self.validate_masses(character)
+        self.raise_problems()
+        character.warnings = self.warnings
+        character.servo_inferred = self.servo_inferred
         return character
 
     def read_worldbody(self, worldbody: Element):
@@ -94,9 +115,10 @@ class MjcfReader(AttributeReader):
             elif element.tag == "geom":
                 kind = self.defaults.attributes(element).get("type", "sphere")
                 if kind != "plane":
-                    raise self.error(element, "only a ground plane may be a <geom> of <worldbody>; put shapes in a body")
+                    self.problems.append(f"{element.where(self.path)}: only a ground plane may be a <geom> of <worldbody>; "
+                                         "put shapes in a body")
             elif element.tag not in IGNORED:
-                raise self.error(element, "element is not supported in <worldbody>")
+                self.problems.append(f"{element.where(self.path)}: element is not supported in <worldbody>")
         if len(roots) != 1:
             raise self.error(worldbody, f"<worldbody> must hold exactly one root body (the character tree), found {len(roots)}")
         self.read_body(roots[0], parent=-1)
@@ -106,23 +128,28 @@ class MjcfReader(AttributeReader):
         attrs = self.defaults.attributes(element)
         self.check_attributes(element, attrs)
         name = attrs.get("name")
-        if not name:
-            raise self.error(element, "every body needs a name")
-        if any(link.name == name for link in self.links):
-            raise self.error(element, f"body name '{name}' is used twice (the bodies must form a tree with unique names)")
+        try:
+            if not name:
+                raise self.error(element, "every body needs a name")
+            if any(link.name == name for link in self.links):
+                raise self.error(element, f"body name '{name}' is used twice (the bodies must form a tree with unique names)")
+            link = Link(name, parent, self.floats(element, attrs, "pos", 3, [0, 0, 0]), self.orientation(element, attrs),
+                        0.0, np.zeros(3), np.zeros((3, 3)), line=element.line)
+        except CharacterError:
+            self.skip_subtree(element)
+            raise
         index = len(self.links)
-        link = Link(name, parent, self.floats(element, attrs, "pos", 3, [0, 0, 0]), self.orientation(element, attrs),
-                    0.0, np.zeros(3), np.zeros((3, 3)), line=element.line)
         self.links.append(link)
 
-        hinges, children, inertial, geoms = [], [], None, []
+        joints, children, inertial, geoms = [], [], None, []
         for child in element.children:
             if child.tag == "freejoint" or (child.tag == "joint" and self.defaults.attributes(child).get("type") == "free"):
                 if parent != -1:
-                    raise self.error(child, "a free joint is only allowed on the root body")
-                hinges.append(("free", child))
+                    self.problems.append(f"{child.where(self.path)}: a free joint is only allowed on the root body")
+                else:
+                    joints.append(("free", child))
             elif child.tag == "joint":
-                hinges.append(("hinge", child))
+                joints.append(("hinge", child))
             elif child.tag == "body":
                 children.append(child)
             elif child.tag == "inertial":
@@ -130,71 +157,112 @@ class MjcfReader(AttributeReader):
             elif child.tag == "geom":
                 geoms.append(child)
             elif child.tag not in IGNORED:
-                raise self.error(child, "element is not supported inside <body>")
+                self.problems.append(f"{child.where(self.path)}: element is not supported inside <body>")
 
-        free = [h for kind, h in hinges if kind == "free"]
-        hinges = [h for kind, h in hinges if kind == "hinge"]
+        free = [j for kind, j in joints if kind == "free"]
+        hinges = [j for kind, j in joints if kind == "hinge"]
         if parent == -1:
             if len(free) != 1 or hinges:
-                raise self.error(element, "the root body must have exactly one <freejoint/> and no hinges")
+                self.problems.append(f"{element.where(self.path)}: the root body must have exactly one <freejoint/> and no hinges")
         elif hinges:  # a body without hinges is welded to its parent (e.g. the AMP humanoid's hands)
-            self.read_joint(element, index, hinges)
-
+            with self.collecting():
+                try:
+                    self.read_joint(element, index, hinges)
+                except CharacterError:
+                    self.skipped.update(self.defaults.attributes(h).get("name", "") for h in hinges)
+                    raise
+        self.geom_masses[index] = []
         for geom in geoms:
-            self.read_geom(geom, index)
-        self.read_inertia(element, index, inertial, geoms)
+            with self.collecting():
+                self.read_geom(geom, index)
+        with self.collecting():
+            self.read_inertia(element, index, inertial)
         for child in children:
-            self.read_body(child, index)
+            with self.collecting():
+                self.read_body(child, index)
 
-    def read_joint(self, body: Element, link: int, hinges: list):
-        if len(hinges) not in (1, 3):
-            raise self.error(body, f"has {len(hinges)} hinge joints; a joint has 1 or 3 DOFs (three hinges = Euler angles), or none (welded)")
-        axes, lower, upper, armature, damping, names, anchors = [], [], [], [], [], [], []
+    def skip_subtree(self, element: Element):
+        """Names below a body that failed: actuators and fields naming them are not reported again."""
+        for child in [element] + element.children:
+            if child.tag in ("body", "joint"):
+                self.skipped.add(child.attrib.get("name", ""))
+            if child.tag == "body" and child is not element:
+                self.skip_subtree(child)
+
+    def hinge_specs(self, hinges: list) -> list:
+        """(element, attrs, name, axis, range or None) per DOF: a hinge is one, a ball three about x, y, z."""
+        specs = []
         for hinge in hinges:
             attrs = self.defaults.attributes(hinge)
             self.check_attributes(hinge, attrs)
-            kind = attrs.get("type", "hinge")
-            if kind != "hinge":
-                raise self.error(hinge, f"joint type '{kind}' is not supported (only hinge, and free on the root)")
-            name = attrs.get("name")
+            kind, name = attrs.get("type", "hinge"), attrs.get("name")
+            if kind == "slide":
+                raise self.error(hinge, "slide joints are not supported (characters rotate at their joints): make it a "
+                                        "hinge, or remove it to weld the body to its parent")
+            if kind not in ("hinge", "ball"):
+                raise self.error(hinge, f"joint type '{kind}' is not supported (hinge or ball, and free on the root)")
             if not name:
-                raise self.error(hinge, "every hinge needs a name (actuators and clips refer to it)")
-            if name in self.hinges:
+                raise self.error(hinge, "every joint needs a name (actuators and clips refer to it)")
+            limited = attrs.get("limited", "auto") != "false" and "range" in attrs
+            span = self.floats(hinge, attrs, "range", 2) * self.angle_scale if limited else None
+            if kind == "hinge":
+                axis = self.floats(hinge, attrs, "axis", 3, [0, 0, 1])
+                if np.linalg.norm(axis) < 1e-9:
+                    raise self.error(hinge, "axis has zero length")
+                specs.append((hinge, attrs, name, axis / np.linalg.norm(axis), span))
+                continue
+            if float(attrs.get("stiffness", 0.0)) != 0.0:
+                raise self.error(hinge, "stiffness on a ball joint (a spring on its quaternion) has no hinge equivalent: "
+                                        "set it to 0, or write three hinges with their own stiffness")
+            self.warn(hinge, f"ball joint read as three hinges {name}_x, {name}_y, {name}_z (intrinsic x-y-z Euler angles "
+                             "in the body frame); `train.py convert` writes them so MuJoCo simulates the same system")
+            for k, axis in enumerate("xyz"):
+                specs.append((hinge, attrs, f"{name}_{axis}", np.eye(3)[k], None if span is None else np.array([-span[1], span[1]])))
+        return specs
+
+    def read_joint(self, body: Element, link: int, hinges: list):
+        specs = self.hinge_specs(hinges)
+        if len(specs) > 3:
+            raise self.error(body, f"has {len(specs)} hinge DOFs; a joint has 1, 2 or 3 (Euler angles), or none (welded)")
+        columns = {key: [] for key in ("axes", "lower", "upper", "armature", "damping", "stiffness", "spring_ref", "anchors")}
+        names = []
+        for hinge, attrs, name, axis, span in specs:
+            if name in self.hinges or name in names:
                 raise self.error(hinge, f"joint name '{name}' is used twice")
-            for key in ("frictionloss", "ref", "stiffness"):
-                if float(attrs.get(key, 0.0)) != 0.0:
-                    raise self.error(hinge, f"{key}={attrs[key]} is not supported (must be 0)")
-            axis = self.floats(hinge, attrs, "axis", 3, [0, 0, 1])
-            if np.linalg.norm(axis) < 1e-9:
-                raise self.error(hinge, "axis has zero length")
-            if attrs.get("limited", "auto") == "false" or "range" not in attrs:
-                raise self.error(hinge, "needs a range: ReGAIL maps every action onto its joint's Euler limits")
-            low, high = self.floats(hinge, attrs, "range", 2) * self.angle_scale
-            if low > high:
+            if float(attrs.get("frictionloss", 0.0)) != 0.0:
+                raise self.error(hinge, f"frictionloss={attrs['frictionloss']} (dry joint friction) is not modelled: set it "
+                                        "to 0 or remove it (joint damping is modelled)")
+            if float(attrs.get("ref", 0.0)) != 0.0:
+                raise self.error(hinge, f"ref={attrs['ref']} (a non-zero rest angle) is not supported: set it to 0 and turn "
+                                        "the body's quat instead")
+            if span is None:
+                self.warn(hinge, f"{name}: no range, read as ±{DEFAULT_RANGE_DEG:g}° (ReGAIL maps actions onto joint "
+                                 "limits: give the joint a range)")
+                span = np.radians([-DEFAULT_RANGE_DEG, DEFAULT_RANGE_DEG])
+            if span[0] > span[1]:
                 raise self.error(hinge, f"range min {attrs['range'].split()[0]} > max {attrs['range'].split()[1]}")
-            value = float(attrs.get("armature", 0.0))
-            if value < 0:
-                raise self.error(hinge, f"armature={value} is negative")
-            passive = float(attrs.get("damping", 0.0))
-            if passive < 0:
-                raise self.error(hinge, f"damping={passive} is negative")
-            axes.append(axis / np.linalg.norm(axis))
-            lower.append(low)
-            upper.append(high)
-            armature.append(value)
-            damping.append(passive)
+            for key in ("armature", "damping", "stiffness"):
+                value = float(attrs.get(key, 0.0))
+                if value < 0:
+                    raise self.error(hinge, f"{key}={value} is negative")
+                columns[key].append(value)
+            columns["axes"].append(axis)
+            columns["lower"].append(span[0])
+            columns["upper"].append(span[1])
+            columns["spring_ref"].append(float(attrs.get("springref", 0.0)) * self.angle_scale)
+            columns["anchors"].append(self.floats(hinge, attrs, "pos", 3, [0, 0, 0]))
             names.append(name)
-            anchors.append(self.floats(hinge, attrs, "pos", 3, [0, 0, 0]))
+        anchors = columns["anchors"]
         if any(np.abs(a - anchors[0]).max() > 1e-9 for a in anchors):
-            raise self.error(body, "the hinges of one joint must share one pos (a single rotation centre)")
-        index = len(self.joints)
-        n = len(hinges)
-        joint = Joint(_joint_name(names, self.links[link].name), link, names, self.num_dofs, np.array(axes), anchors[0],
-                      np.array(lower), np.array(upper), np.array(armature), np.array(damping),
+            raise self.error(body, "the hinges of one body are at different pos (offset pivots are not supported): give "
+                                   "them one pos, or nest one body per pivot")
+        index, n = len(self.joints), len(specs)
+        joint = Joint(_joint_name(names, self.links[link].name), link, names, self.num_dofs, np.array(columns["axes"]),
+                      anchors[0], np.array(columns["lower"]), np.array(columns["upper"]), np.array(columns["armature"]),
+                      np.array(columns["damping"]), np.array(columns["stiffness"]), np.array(columns["spring_ref"]),
                       np.zeros(n), np.zeros(n), np.zeros(n))
-        for k, (name, hinge) in enumerate(zip(names, hinges)):
+        for k, (name, (hinge, attrs, *_)) in enumerate(zip(names, specs)):
             self.hinges[name] = (index, k, hinge)
-            attrs = self.defaults.attributes(hinge)
             if "actuatorfrcrange" in attrs:
                 joint.torque_limit[k] = np.abs(self.floats(hinge, attrs, "actuatorfrcrange", 2)).max()
         self.joints.append(joint)
@@ -205,10 +273,14 @@ class MjcfReader(AttributeReader):
         attrs = self.defaults.attributes(element)
         self.check_attributes(element, attrs)
         kind = attrs.get("type", "sphere")
-        if kind not in SHAPES:
-            raise self.error(element, f"geom type '{kind}' is not supported (sphere, capsule, box)")
-        name = attrs.get("name") or f"{self.links[link].name}_{kind}{sum(s.link == link for s in self.shapes)}"
-        if kind == "capsule" and "fromto" in attrs:
+        if kind in ("mesh", "hfield", "sdf"):
+            raise self.error(element, f"geom type '{kind}' is not supported: {GEOM_UNSUPPORTED}")
+        if kind not in MASS_SHAPES:
+            raise self.error(element, f"geom type '{kind}' is not supported ({', '.join(MASS_SHAPES)})")
+        name = attrs.get("name") or f"{self.links[link].name}_{kind}{len(self.geom_masses[link])}"
+        if "fromto" in attrs:
+            if kind not in ("capsule", "cylinder"):
+                raise self.error(element, f"fromto on a {kind} is not supported: give it pos, an orientation and size")
             ends = self.floats(element, attrs, "fromto", 6)
             axis = ends[3:] - ends[:3]
             length = np.linalg.norm(axis)
@@ -217,7 +289,7 @@ class MjcfReader(AttributeReader):
             radius = self.floats(element, attrs, "size")[0:1]
             pos, quat, size = 0.5 * (ends[:3] + ends[3:]), quat_from_z_to(axis), np.array([radius[0], 0.5 * length])
         else:
-            need = {"sphere": 1, "capsule": 2, "box": 3}[kind]
+            need = {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3, "ellipsoid": 3}[kind]
             size = self.floats(element, attrs, "size")
             if len(size) < need:
                 raise self.error(element, f"{kind} size needs {need} numbers, got {len(size)}")
@@ -225,9 +297,14 @@ class MjcfReader(AttributeReader):
             pos, quat = self.floats(element, attrs, "pos", 3, [0, 0, 0]), self.orientation(element, attrs)
         if np.any(size <= 0):
             raise self.error(element, f"size {attrs.get('size')} must be positive")
-        self.shapes.append(Shape(name, kind, link, pos, quat, size))
+        self.geom_masses[link].append((kind, size, pos, quat, element))
+        collides, collision_size, rotation = (kind, size, np.eye(3)) if kind in ("sphere", "capsule", "box") else collision_shape(kind, size)
+        if collides != kind:
+            self.warn(element, f"{kind} {' '.join(f'{v:g}' for v in size)} collides as the {collides} "
+                               f"{' '.join(f'{v:.4g}' for v in collision_size)} (its mass and inertia are the {kind}'s)")
+        self.shapes.append(Shape(name, collides, link, pos, quat_multiply(quat, matrix_to_quat(rotation)), collision_size))
 
-    def read_inertia(self, body: Element, index: int, inertial: Element | None, geoms: list):
+    def read_inertia(self, body: Element, index: int, inertial: Element | None):
         link = self.links[index]
         use_geoms = self.inertia_from_geom == "true" or (self.inertia_from_geom == "auto" and inertial is None)
         if not use_geoms:
@@ -250,21 +327,21 @@ class MjcfReader(AttributeReader):
             link.mass, link.com, link.inertia = mass, self.floats(inertial, attrs, "pos", 3, [0, 0, 0]), inertia
             return
         masses, centres, inertias = [], [], []
-        for shape, element in zip([s for s in self.shapes if s.link == index], geoms):
+        for kind, size, pos, quat, element in self.geom_masses[index]:
             attrs = self.defaults.attributes(element)
             if "mass" in attrs:
                 mass = float(attrs["mass"])
                 if mass < 0:
                     raise self.error(element, f"mass={mass} is negative")
-                mass, principal = shape_mass_from_given(shape.kind, shape.size, mass)
+                mass, principal = shape_mass_from_given(kind, size, mass)
             else:
                 density = float(attrs.get("density", 1000.0))
                 if density < 0:
                     raise self.error(element, f"density={density} is negative")
-                mass, principal = shape_mass_inertia(shape.kind, shape.size, density)
-            rotation = quat_to_matrix(shape.quat)
+                mass, principal = shape_mass_inertia(kind, size, density)
+            rotation = quat_to_matrix(quat)
             masses.append(mass)
-            centres.append(shape.pos)
+            centres.append(pos)
             inertias.append(rotation @ np.diag(principal) @ rotation.T)
         total = float(sum(masses))
         if total <= 0:
@@ -276,22 +353,44 @@ class MjcfReader(AttributeReader):
             inertia += i + m * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
         link.mass, link.com, link.inertia = total, com, inertia
 
-    # -- actuators and custom fields
+    # -- actuators, contact exclusions and custom fields
     def read_actuator(self, element: Element):
-        if element.tag not in ("position", "motor"):
-            raise self.error(element, "actuator type is not supported (position or motor)")
+        """position: kp, kv are the servo maxima; velocity: kv is kd_max; general: a position servo when
+        gainprm[0] = −biasprm[1] (kp, kv = −biasprm[2]), else a motor of gain gainprm[0]; motor and the
+        torque-only kinds give the torque limit (forcerange, else gear · gain · |ctrlrange|), and
+        infer_servos the maxima."""
+        if element.tag not in ("position", "velocity", "motor", "general"):
+            raise self.error(element, f"actuator <{element.tag}> is not supported (position, velocity, motor or general)")
         attrs = self.defaults.attributes(element)
         self.check_attributes(element, attrs)
         target = attrs.get("joint")
+        if target in self.skipped:
+            return
         if target not in self.hinges:
-            raise self.error(element, f"actuator on unknown joint '{target}'")
+            raise self.error(element, f"actuator on unknown joint '{target}' (ball joints are driven per hinge: name_x, name_y, name_z)")
         index, k, _ = self.hinges[target]
         joint = self.joints[index]
         gear = float(self.floats(element, attrs, "gear", None, [1.0])[0])
-        if element.tag == "position":
+        gain = 1.0
+        kp, kv = {"position": (float(attrs.get("kp", 1.0)), float(attrs.get("kv", 0.0))),
+                  "velocity": (0.0, float(attrs.get("kv", 1.0)))}.get(element.tag, (0.0, 0.0))
+        if element.tag == "general":
+            if attrs.get("dyntype", "none") != "none" or attrs.get("gaintype", "fixed") != "fixed":
+                raise self.error(element, "a <general> actuator with activation dynamics or a non-fixed gain has no servo "
+                                          "reading: use <position kp kv> or <motor>")
+            gains = np.concatenate([self.floats(element, attrs, "gainprm", None, [1.0]), np.zeros(3)])
+            bias = np.concatenate([self.floats(element, attrs, "biasprm", None, [0.0]), np.zeros(3)])
+            gain = gains[0]
+            if attrs.get("biastype", "none") == "affine":
+                if bias[0] != 0 or not np.isclose(gains[0], -bias[1]):
+                    raise self.error(element, "an affine <general> actuator is read as a position servo only when "
+                                              "biasprm = '0 -kp -kv' and gainprm = 'kp': use <position kp kv> or <motor>")
+                kp, kv, gain = gains[0], -bias[2], 1.0
+            elif attrs.get("biastype", "none") != "none":
+                raise self.error(element, f"biastype='{attrs['biastype']}' has no servo reading: use <position> or <motor>")
+        if kp or kv:
             if gear != 1.0:
-                raise self.error(element, "gear must be 1 on a position actuator")
-            kp, kv = float(attrs.get("kp", 1.0)), float(attrs.get("kv", 0.0))
+                raise self.error(element, f"gear must be 1 on a {element.tag} servo")
             if kp < 0 or kv < 0:
                 raise self.error(element, f"kp={kp} and kv={kv} must be non-negative")
             joint.stiffness_max[k], joint.damping_max[k] = kp, kv
@@ -300,40 +399,84 @@ class MjcfReader(AttributeReader):
             if low > high:
                 raise self.error(element, f"forcerange min {low} > max {high}")
             joint.torque_limit[k] = max(abs(low), abs(high))
-        elif element.tag == "motor" and "ctrlrange" in attrs:
-            joint.torque_limit[k] = gear * np.abs(self.floats(element, attrs, "ctrlrange", 2)).max()
+        elif element.tag in ("motor", "general") and not kp and "ctrlrange" in attrs:
+            joint.torque_limit[k] = abs(gear * gain) * np.abs(self.floats(element, attrs, "ctrlrange", 2)).max()
+
+    def infer_servos(self):
+        """DOFs with a torque limit and no servo stiffness (motor, velocity, torque-only general): kp_max =
+        τ_max / SERVO_SATURATION_RAD, kd_max = SERVO_DAMPING_RATIO_S · kp_max unless the file gives kv."""
+        for joint in self.joints:
+            for k, name in enumerate(joint.dof_names):
+                if joint.stiffness_max[k] > 0:
+                    continue
+                self.servo_inferred.append(name)
+                if joint.torque_limit[k] > 0:
+                    joint.stiffness_max[k] = joint.torque_limit[k] / SERVO_SATURATION_RAD
+                    if joint.damping_max[k] == 0:
+                        joint.damping_max[k] = SERVO_DAMPING_RATIO_S * joint.stiffness_max[k]
+        if self.servo_inferred:
+            passive = [n for j in self.joints for k, n in enumerate(j.dof_names) if j.stiffness_max[k] == 0]
+            self.warnings.append(
+                f"{self.path}: {len(self.servo_inferred)} DOFs have no position servo: kp_max = torque limit / "
+                f"{SERVO_SATURATION_RAD} rad, kd_max = {SERVO_DAMPING_RATIO_S} s · kp_max"
+                + (f"; {len(passive)} have no torque limit either and stay passive ({', '.join(passive[:4])}"
+                   f"{', …' if len(passive) > 4 else ''}): give forcerange, or `convert --kp-max --kd-max --torque-max`"
+                   if passive else ""))
+
+    def read_contact(self, element: Element, character: Character):
+        if element.tag == "pair":
+            raise self.error(element, "explicit contact pairs are not supported: self-collision covers every pair that "
+                                      "is not adjacent or excluded; remove the <pair>")
+        if element.tag != "exclude":
+            raise self.error(element, "only <exclude body1 body2> is supported inside <contact>")
+        self.check_attributes(element, element.attrib)
+        links = []
+        for key in ("body1", "body2"):
+            name = element.attrib.get(key)
+            if name in self.skipped:
+                return
+            if name not in {link.name for link in self.links}:
+                raise self.error(element, f"{key}='{name}' names no body")
+            links.append(character.link_index(name))
+        character.excluded.add(frozenset(links))
 
     def read_custom(self, elements: list, character: Character):
         names = {link.name: i for i, link in enumerate(self.links)}
         for element in elements:
-            if element.tag not in ("text", "numeric"):
-                raise self.error(element, "only <text> and <numeric> custom fields are supported")
-            key, data = element.attrib.get("name", ""), element.attrib.get("data", "")
-            if not key.startswith("regail_"):
-                continue
-            if key in ("regail_feet", "regail_hands", "regail_head", "regail_neck"):
-                links = []
-                for word in data.split():
-                    if word not in names:
-                        raise self.error(element, f"names unknown link '{word}'")
-                    links.append(names[word])
-                if key in ("regail_head", "regail_neck"):
-                    if len(links) != 1:
-                        raise self.error(element, "must name exactly one link")
-                    setattr(character, key[7:], links[0])
-                else:
-                    setattr(character, key[7:], links)
-            elif key in ("regail_head_top", "regail_gaze_axis"):
-                setattr(character, key[7:], self.floats(element, element.attrib, "data", 3))
-            else:
-                raise self.error(element, f"unknown ReGAIL custom field '{key}'")
+            with self.collecting():
+                self.read_field(element, character, names)
         if character.neck < 0 and character.head >= 0:  # gaze goals default to the head's parent frame
             character.neck = max(self.links[character.head].parent, 0)
+
+    def read_field(self, element: Element, character: Character, names: dict):
+        if element.tag not in ("text", "numeric"):
+            raise self.error(element, "only <text> and <numeric> custom fields are supported")
+        key, data = element.attrib.get("name", ""), element.attrib.get("data", "")
+        if not key.startswith("regail_"):
+            return
+        if key in ("regail_feet", "regail_hands", "regail_head", "regail_neck"):
+            links = []
+            for word in data.split():
+                if word in self.skipped:
+                    continue
+                if word not in names:
+                    raise self.error(element, f"names unknown link '{word}'")
+                links.append(names[word])
+            if key in ("regail_head", "regail_neck"):
+                if len(links) != 1:
+                    raise self.error(element, "must name exactly one link")
+                setattr(character, key[7:], links[0])
+            else:
+                setattr(character, key[7:], links)
+        elif key in ("regail_head_top", "regail_gaze_axis"):
+            setattr(character, key[7:], self.floats(element, element.attrib, "data", 3))
+        else:
+            raise self.error(element, f"unknown ReGAIL custom field '{key}'")
 
     def validate_masses(self, character: Character):
         for link in self.links:
             if link.mass <= 0:
-                raise CharacterError(f"{self.path}:{link.line}: <body name='{link.name}'>: mass must be positive")
+                self.problems.append(f"{self.path}:{link.line}: <body name='{link.name}'>: mass must be positive")
 
 
 def _joint_name(hinge_names: list, link_name: str) -> str:

@@ -50,10 +50,6 @@ def _shape_size(shape: Shape) -> np.ndarray:
     return size
 
 
-def adjacent(character: Character, a: int, b: int) -> bool:
-    return character.links[a].parent == b or character.links[b].parent == a
-
-
 @dataclass
 class ContactSlots:
     num_projectiles: int
@@ -112,7 +108,7 @@ class ContactSlots:
         if self_collision:
             for i, first in enumerate(character.shapes):
                 for second in character.shapes[i + 1:]:
-                    if first.link == second.link or adjacent(character, first.link, second.link):
+                    if character.adjacent(first.link, second.link):
                         continue
                     # Segment of one shape against the other shape; boxes are tested both ways by their corners.
                     if first.kind == "box" and second.kind == "box":

@@ -33,6 +33,8 @@ class Model:
     link_inertia: wp.array
     dof_armature: wp.array  # (num_dofs,) kg·m²
     dof_damping: wp.array  # (num_dofs,) passive damping N·m·s/rad
+    dof_spring_stiffness: wp.array  # (num_dofs,) passive spring N·m/rad
+    dof_spring_ref: wp.array  # (num_dofs,) the spring's rest angle (rad)
     dof_lower: wp.array  # (num_dofs,) Euler limits (rad)
     dof_upper: wp.array
     dof_stiffness_max: wp.array  # (num_dofs,) N·m/rad
@@ -88,6 +90,8 @@ class Model:
             link_inertia=array(np.array([link.inertia for link in links], dtype=np.float32), wp.mat33),
             dof_armature=dofs("armature"),
             dof_damping=dofs("damping"),
+            dof_spring_stiffness=dofs("spring_stiffness"),
+            dof_spring_ref=dofs("spring_ref"),
             dof_lower=dofs("lower"),
             dof_upper=dofs("upper"),
             dof_stiffness_max=dofs("stiffness_max"),

@@ -34,11 +34,21 @@ class Oracle:
         self._run(self._kinematics + self._dynamics)
         return self.state.bias_force.numpy().astype(np.float64)
 
+    def passive_forces(self) -> np.ndarray:
+        """Joint damping and springs, −d qd − k (q − q_ref), (num_envs, nv): MuJoCo's qfrc_passive."""
+        c = self.character
+        out = np.zeros((self.num_envs, c.nv))
+        if c.joints:
+            q, qd = self.state.q.numpy().astype(np.float64), self.state.qd.numpy().astype(np.float64)
+            out[:, 6:] = -c.dof_array("damping") * qd[:, 6:] - c.dof_array("spring_stiffness") * (q[:, 7:] - c.dof_array("spring_ref"))
+        return out
+
     def forward_acceleration(self, tau) -> np.ndarray:
-        """qdd = H⁻¹(τ − C) for generalised forces τ (num_envs, nv), without servos or constraints."""
+        """qdd = H⁻¹(τ + passive − C) for generalised forces τ (num_envs, nv), without servos or constraints:
+        MuJoCo's qacc with qfrc_applied = τ (its passive forces included)."""
         tau = as_array(tau, (self.num_envs, self.character.nv), "tau")
         tau = tau.cpu().numpy() if isinstance(tau, torch.Tensor) else tau
-        rhs = (np.asarray(tau, np.float64) - self.bias_forces()).astype(np.float32)
+        rhs = (np.asarray(tau, np.float64) + self.passive_forces() - self.bias_forces()).astype(np.float32)
         n, nv = self.num_envs, self.character.nv
         qdd = wp.zeros((n, nv, 1), dtype=float, device=self.device)
 

@@ -74,7 +74,7 @@ def record_substep(sim) -> list:
     launches += [
         launch(sim, dynamics.stable_pd, (n, sim.character.nv),
                [s.q, s.qd, s.bias_force, c.target, c.stiffness, c.damping, m.dof_stiffness_max, m.dof_damping_max,
-               m.dof_torque_limit, m.dof_damping, h],
+               m.dof_torque_limit, m.dof_damping, m.dof_spring_stiffness, m.dof_spring_ref, h],
                [sim.applied_torque_array, sim.inertia_diagonal, sim.rhs]),
         launch(sim, dynamics.implicit_factor_solve, n,
                [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs,
