@@ -9,16 +9,16 @@ wp.init()
 
 HERE = os.path.dirname(__file__)
 DATA = os.path.join(HERE, "data")
-SHARED_DATA = os.environ.get("WARP_REGAIL_SHARED_DATA", os.path.join(HERE, "..", "..", "shared", "data"))
+DEEPMIMIC = os.path.join(DATA, "deepmimic")
 
 
 def shared_data(name):
-    """A third-party test file (DeepMimic's walk and character, not redistributed here): from
-    $WARP_REGAIL_SHARED_DATA or ../shared/data beside the checkout; tests that need it skip without it."""
-    path = os.path.join(SHARED_DATA, name)
-    if not os.path.exists(path):
-        pytest.skip(f"third-party test data {name} not found in {SHARED_DATA} (set WARP_REGAIL_SHARED_DATA)")
+    """A third-party test file vendored under tests/data/deepmimic (DeepMimic's walk and character, MIT)."""
+    path = os.path.join(DEEPMIMIC, name)
+    assert os.path.exists(path), f"{path}: vendored test data is missing"
     return path
+
+
 DEVICES = ["cpu"] + (["cuda"] if wp.is_cuda_available() else [])
 CHARACTERS = ["humanoid", "quadruped", os.path.join(DATA, "thirdparty_humanoid.xml")]
 FEATURES = os.path.join(DATA, "byoc_features.xml")  # one file with each feature of the bring-your-own-character subset
