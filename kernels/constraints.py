@@ -289,7 +289,7 @@ def add_point_jacobian(
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     row_jacobian: wp.array3d(dtype=float),
 ):
@@ -298,12 +298,12 @@ def add_point_jacobian(
     current = link
     while current > 0:
         for k in range(link_dof_count[current]):
-            motion = dof_motion(env, current, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+            motion = dof_motion(env, current, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
             column = 6 + link_dof_start[current] + k
             row_jacobian[env, row, column] += sign * (wp.dot(direction, wp.spatial_bottom(motion)) + wp.dot(arm, wp.spatial_top(motion)))
         current = link_parent[current]
     for k in range(6):
-        motion = dof_motion(env, 0, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+        motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
         row_jacobian[env, row, k] += sign * (wp.dot(direction, wp.spatial_bottom(motion)) + wp.dot(arm, wp.spatial_top(motion)))
 
 
@@ -319,7 +319,7 @@ def add_body_jacobian(
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     projectile_transform: wp.array2d(dtype=wp.transform),
     row_jacobian: wp.array3d(dtype=float),
@@ -328,7 +328,7 @@ def add_body_jacobian(
     num_links = link_parent.shape[0]
     if body < num_links:
         add_point_jacobian(env, row, body, point, direction, sign, link_parent, link_dof_start, link_dof_count, link_transform,
-                           joint_anchor_world, dof_axis_world, row_jacobian)
+                           dof_anchor_world, dof_axis_world, row_jacobian)
     else:
         cube = body - num_links
         column = row_jacobian.shape[2] - 6 * (projectile_transform.shape[1] - cube)
@@ -370,7 +370,7 @@ def contact_jacobian(
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     projectile_transform: wp.array2d(dtype=wp.transform),
     row_jacobian: wp.array3d(dtype=float),
@@ -379,10 +379,10 @@ def contact_jacobian(
     for j in range(row_jacobian.shape[2]):
         row_jacobian[env, row, j] = 0.0
     add_body_jacobian(env, row, body_a[slot], slot_point_a[env, slot], direction, 1.0, link_parent, link_dof_start, link_dof_count,
-                      link_transform, joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
+                      link_transform, dof_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
     if body_b[slot] >= 0:
         add_body_jacobian(env, row, body_b[slot], slot_point_b[env, slot], direction, -1.0, link_parent, link_dof_start,
-                          link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
+                          link_dof_count, link_transform, dof_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
 
 
 @wp.func
@@ -428,7 +428,7 @@ def contact_rows(
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     projectile_transform: wp.array2d(dtype=wp.transform),
     link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
@@ -471,7 +471,7 @@ def contact_rows(
                 jacobian_row = 3 * count  # row_jacobian holds the contact rows only
                 normal = slot_normal[env, slot]
                 contact_jacobian(env, jacobian_row, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
-                                 link_dof_count, link_transform, joint_anchor_world, dof_axis_world, projectile_transform,
+                                 link_dof_count, link_transform, dof_anchor_world, dof_axis_world, projectile_transform,
                                  row_jacobian)
                 # A point on a limb swinging at tens of rad/s follows an arc, not its tangent: within one step its
                 # distance changes by h·J v + ½h²·n·J̇qd, and the second term (mm per substep) would go unseen.
@@ -489,7 +489,7 @@ def contact_rows(
                     for r in range(1, 3):
                         contact_jacobian(env, jacobian_row + r, slot, wp.where(r == 1, t1, t2), body_a, body_b, slot_point_a,
                                          slot_point_b, link_parent, link_dof_start, link_dof_count, link_transform,
-                                         joint_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
+                                         dof_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
                     normal_velocity = row_dot(row_jacobian[env], jacobian_row, qd[env], 0) + row_dot(
                         row_jacobian[env], jacobian_row, projectile_velocity[env], nv)
                     # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.

@@ -47,7 +47,7 @@ def dof_motion(
     k: int,
     link_dof_start: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
 ):
     """Motion subspace column S of the k-th DOF of `link`, about the root origin."""
@@ -60,7 +60,8 @@ def dof_motion(
         unit[k - 3] = 1.0
         return wp.spatial_vector(wp.quat_rotate(wp.transform_get_rotation(link_transform[env, 0]), unit), wp.vec3(0.0))
     origin = wp.transform_get_translation(link_transform[env, 0])
-    return hinge_motion(dof_axis_world[env, link_dof_start[link] + k], joint_anchor_world[env, link] - origin)
+    dof = link_dof_start[link] + k
+    return hinge_motion(dof_axis_world[env, dof], dof_anchor_world[env, dof] - origin)
 
 
 @wp.kernel
@@ -93,7 +94,7 @@ def bias_forces(
     link_dof_count: wp.array(dtype=int),
     link_mass: wp.array(dtype=float),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
@@ -114,7 +115,7 @@ def bias_forces(
             linear = wp.spatial_vector(wp.vec3(0.0), wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2]))
             angular = wp.vec3(0.0)
             for k in range(3):
-                angular += wp.spatial_top(dof_motion(env, 0, 3 + k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)) * qd[env, 3 + k]
+                angular += wp.spatial_top(dof_motion(env, 0, 3 + k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)) * qd[env, 3 + k]
             rotation = wp.spatial_vector(angular, wp.vec3(0.0))
             velocity = linear + rotation
             # Gravity as a fictitious upward acceleration of the base; the root's rotation columns are carried
@@ -124,7 +125,7 @@ def bias_forces(
             velocity = link_spatial_velocity[env, link_parent[link]]
             acceleration = link_bias_acceleration[env, link_parent[link]]
             for k in range(link_dof_count[link]):
-                joint = dof_motion(env, link, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world) * qd[env, dof_column(link, k, link_dof_start)]
+                joint = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world) * qd[env, dof_column(link, k, link_dof_start)]
                 acceleration += motion_cross(velocity, joint)
                 velocity += joint
         link_spatial_velocity[env, link] = velocity
@@ -139,7 +140,7 @@ def bias_forces(
     for link in range(num_links - 1, -1, -1):
         wrench = link_wrench[env, link]
         for k in range(dof_count(link, link_dof_count)):
-            motion = dof_motion(env, link, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+            motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
             bias_force[env, dof_column(link, k, link_dof_start)] = wp.dot(motion, wrench)
         if link > 0:
             link_wrench[env, link_parent[link]] = link_wrench[env, link_parent[link]] + wrench
@@ -153,7 +154,7 @@ def mass_matrix(
     link_mass: wp.array(dtype=float),
     dof_armature: wp.array(dtype=float),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
@@ -186,7 +187,7 @@ def mass_matrix(
         rot_inertia = composite_inertia[env, link]
         for k in range(dof_count(link, link_dof_count)):
             column = dof_column(link, k, link_dof_start)
-            force = inertia_times(mass, moment, rot_inertia, dof_motion(env, link, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world))
+            force = inertia_times(mass, moment, rot_inertia, dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world))
             ancestor = link
             while ancestor >= 0:
                 count = dof_count(ancestor, link_dof_count)
@@ -194,7 +195,7 @@ def mass_matrix(
                     count = k + 1
                 for a in range(count):
                     row = dof_column(ancestor, a, link_dof_start)
-                    value = wp.dot(dof_motion(env, ancestor, a, link_dof_start, link_transform, joint_anchor_world, dof_axis_world), force)
+                    value = wp.dot(dof_motion(env, ancestor, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world), force)
                     H[env, row, column] = value
                     H[env, column, row] = value
                 ancestor = link_parent[ancestor]
@@ -254,7 +255,7 @@ def bias_velocity_derivative(
     link_dof_count: wp.array(dtype=int),
     link_mass: wp.array(dtype=float),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
@@ -281,16 +282,16 @@ def bias_velocity_derivative(
             # Root: the rotations' bias (0, v) ×ₘ S_k qd_k depends on the translation rates and on qd_k.
             linear = wp.spatial_vector(wp.vec3(0.0), wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2]))
             for k in range(3, 6):
-                motion = dof_motion(env, 0, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+                motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
                 joint = motion * qd[env, k]
                 for j in range(3):
-                    carried = dof_motion(env, 0, j, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+                    carried = dof_motion(env, 0, j, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
                     dof_bias_acceleration[env, 0, j] = dof_bias_acceleration[env, 0, j] + motion_cross(carried, joint)
                 dof_bias_acceleration[env, 0, k] = dof_bias_acceleration[env, 0, k] + motion_cross(linear, motion)
         else:
             velocity = link_spatial_velocity[env, link_parent[link]]
             for k in range(link_dof_count[link]):
-                motion = dof_motion(env, link, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+                motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
                 column = dof_column(link, k, link_dof_start)
                 joint = motion * qd[env, column]
                 # A += V_before ×ₘ S_k qd_k, and V_before = Σ S_j qd_j over the ancestors' DOFs and this joint's j < k.
@@ -298,12 +299,12 @@ def bias_velocity_derivative(
                 while ancestor >= 0:
                     for a in range(dof_count(ancestor, link_dof_count)):
                         j = dof_column(ancestor, a, link_dof_start)
-                        carried = dof_motion(env, ancestor, a, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+                        carried = dof_motion(env, ancestor, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
                         dof_bias_acceleration[env, link, j] = dof_bias_acceleration[env, link, j] + motion_cross(carried, joint)
                     ancestor = link_parent[ancestor]
                 for a in range(k):
                     j = dof_column(link, a, link_dof_start)
-                    carried = dof_motion(env, link, a, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+                    carried = dof_motion(env, link, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
                     dof_bias_acceleration[env, link, j] = dof_bias_acceleration[env, link, j] + motion_cross(carried, joint)
                 dof_bias_acceleration[env, link, column] = dof_bias_acceleration[env, link, column] + motion_cross(velocity, motion)
                 velocity += joint
@@ -316,7 +317,7 @@ def bias_velocity_derivative(
         while ancestor >= 0:
             for a in range(dof_count(ancestor, link_dof_count)):
                 j = dof_column(ancestor, a, link_dof_start)
-                motion = dof_motion(env, ancestor, a, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+                motion = dof_motion(env, ancestor, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
                 dof_wrench[env, link, j] = (inertia_times(mass, moment, rot_inertia, dof_bias_acceleration[env, link, j])
                                             + force_cross(motion, momentum)
                                             + force_cross(velocity, inertia_times(mass, moment, rot_inertia, motion)))
@@ -327,7 +328,7 @@ def bias_velocity_derivative(
             dof_wrench[env, parent, j] = dof_wrench[env, parent, j] + dof_wrench[env, link, j]
     for link in range(num_links):
         for k in range(dof_count(link, link_dof_count)):
-            motion = dof_motion(env, link, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world)
+            motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
             row = dof_column(link, k, link_dof_start)
             for j in range(nv):
                 D[env, row, j] = wp.dot(motion, dof_wrench[env, link, j])

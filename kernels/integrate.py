@@ -127,7 +127,7 @@ def momentum_projection(
     link_dof_count: wp.array(dtype=int),
     link_mass: wp.array(dtype=float),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
@@ -152,7 +152,7 @@ def momentum_projection(
         else:
             velocity = link_spatial_velocity[env, link_parent[link]]
             for k in range(link_dof_count[link]):
-                velocity += dof_motion(env, link, k, link_dof_start, link_transform, joint_anchor_world, dof_axis_world) * qd[env, 6 + link_dof_start[link] + k]
+                velocity += dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world) * qd[env, 6 + link_dof_start[link] + k]
         link_spatial_velocity[env, link] = velocity
         actual += inertia_times(link_mass[link], link_moment[env, link], link_rot_inertia[env, link], velocity)
         mass += link_mass[link]

@@ -1,4 +1,4 @@
-"""Forward kinematics and link velocities for trees of 1- and 3-DOF Euler joints on a free root.
+"""Forward kinematics and link velocities for trees of 1- to 3-DOF Euler joints on a free root.
 
 Generalised coordinates follow MuJoCo: q = root position (3), root quaternion w,x,y,z (4), joint
 angles; qd = root linear velocity of the root origin in world (3), root angular velocity in the root
@@ -18,35 +18,36 @@ def forward_kinematics(
     link_parent: wp.array(dtype=int),
     link_pos: wp.array(dtype=wp.vec3),
     link_rot: wp.array(dtype=wp.quat),
-    link_anchor: wp.array(dtype=wp.vec3),
+    dof_anchor: wp.array(dtype=wp.vec3),
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     dof_axis: wp.array(dtype=wp.vec3),
     # outputs
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
 ):
     env = wp.tid()
     root_rot = quat_from_wxyz(q[env, 3], q[env, 4], q[env, 5], q[env, 6])
     root_pos = wp.vec3(q[env, 0], q[env, 1], q[env, 2])
     link_transform[env, 0] = wp.transform(root_pos, root_rot)
-    joint_anchor_world[env, 0] = root_pos
     for link in range(1, link_parent.shape[0]):
         parent = link_transform[env, link_parent[link]]
         body = wp.transform_multiply(parent, wp.transform(link_pos[link], link_rot[link]))
-        body_rot = wp.transform_get_rotation(body)
-        rot = body_rot
+        origin = wp.transform_get_translation(body)
+        rot = wp.transform_get_rotation(body)
         start = link_dof_start[link]
-        # Intrinsic Euler angles: each axis is carried by the rotations before it (transported axes).
+        # Intrinsic Euler angles, each about its own pivot: hinge k's axis and pivot are carried by the
+        # rotations before it (transported axes); the link frame turns about each pivot in turn.
         for k in range(link_dof_count[link]):
             axis = dof_axis[start + k]
+            anchor = dof_anchor[start + k]
+            anchor_world = origin + wp.quat_rotate(rot, anchor)
+            dof_anchor_world[env, start + k] = anchor_world
             dof_axis_world[env, start + k] = wp.quat_rotate(rot, axis)
             rot = rot * wp.quat_from_axis_angle(axis, q[env, 7 + start + k])
-        anchor = link_anchor[link]
-        anchor_world = wp.transform_point(body, anchor)
-        joint_anchor_world[env, link] = anchor_world
-        link_transform[env, link] = wp.transform(anchor_world - wp.quat_rotate(rot, anchor), rot)
+            origin = anchor_world - wp.quat_rotate(rot, anchor)
+        link_transform[env, link] = wp.transform(origin, rot)
 
 
 @wp.kernel
@@ -56,7 +57,7 @@ def link_velocities(
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_transform: wp.array2d(dtype=wp.transform),
-    joint_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
     # outputs: world frame, linear velocity of the link origin
     link_linear_velocity: wp.array2d(dtype=wp.vec3),
@@ -72,9 +73,12 @@ def link_velocities(
         origin = wp.transform_get_translation(link_transform[env, link])
         parent_angular = link_angular_velocity[env, parent]
         joint_angular = wp.vec3(0.0)
+        joint_linear = wp.vec3(0.0)
         start = link_dof_start[link]
         for k in range(link_dof_count[link]):
-            joint_angular += dof_axis_world[env, start + k] * qd[env, 6 + start + k]
+            rate = dof_axis_world[env, start + k] * qd[env, 6 + start + k]
+            joint_angular += rate
+            joint_linear += wp.cross(rate, origin - dof_anchor_world[env, start + k])
         link_angular_velocity[env, link] = parent_angular + joint_angular
         carried = point_velocity(link_linear_velocity[env, parent], parent_angular, parent_origin, origin)
-        link_linear_velocity[env, link] = carried + wp.cross(joint_angular, origin - joint_anchor_world[env, link])
+        link_linear_velocity[env, link] = carried + joint_linear

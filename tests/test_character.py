@@ -88,7 +88,6 @@ BAD = [
     ("four hinge DOFs", '<joint name="arm_x" axis="1 0 0" range="-90 90"/>',
      '<joint name="arm_x" axis="1 0 0" range="-90 90"/><joint name="arm_w" axis="1 1 0" range="-9 9"/>', "4 hinge DOFs", 'body name="arm"'),
     ("slide joint", '<joint name="arm_x" axis="1 0 0"', '<joint name="arm_x" type="slide" axis="1 0 0"', "slide joints", "arm_x"),
-    ("offset pivots", '<joint name="arm_y" axis="0 1 0"', '<joint name="arm_y" pos="0 0 0.1" axis="0 1 0"', "offset pivots", 'body name="arm"'),
     ("frictionloss", '<joint name="arm_x" axis="1 0 0"', '<joint name="arm_x" frictionloss="0.2" axis="1 0 0"', "dry joint friction", "arm_x"),
     ("mesh geom", '<geom type="sphere" size="0.1"/>', '<geom type="mesh" mesh="torso"/>', "fromto capsule along the bone", 'mesh="torso"'),
     ("equality", "<actuator>", "<equality/><actuator>", "equality constraints are not simulated", "<equality/>"),

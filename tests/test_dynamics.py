@@ -10,7 +10,7 @@ from warp_regail import load_character
 from warp_regail.sim.simulator import Simulator
 
 STATES = 6
-WITH_PASSIVE = CHARACTERS + [FEATURES]  # FEATURES: passive springs and damping, cylinders, ellipsoids, 2-hinge bodies
+WITH_PASSIVE = CHARACTERS + [FEATURES]  # FEATURES: passive springs and damping, cylinders, ellipsoids, 2-hinge bodies, offset pivots
 
 
 def oracle(character, integrator=None, timestep=None):
@@ -74,6 +74,7 @@ def test_bias_forces_match_mujoco(setup):
         assert np.abs(ours[i] - bias).max() <= 1e-4 * np.abs(bias).max()
 
 
+@pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_velocity_terms_match_mujoco_without_gravity(setup):
     """Gravity dominates C at moderate speeds; without it C is all Coriolis, centrifugal and the Euler
     joints' apparent-derivative terms."""
@@ -105,6 +106,7 @@ def test_external_wrench_enters_bias_as_mujoco_xfrc(setup):
         assert np.abs(ours[i] - expected).max() <= 1e-4 * np.abs(expected).max()
 
 
+@pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_bias_velocity_derivative_matches_mujoco_differences(setup):
     character, simulator, q, qd = setup
     model, data = oracle(character)

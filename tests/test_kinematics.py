@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from conftest import CHARACTERS, random_state
+from conftest import CHARACTERS, FEATURES, random_state
 from oracle import MujocoOracle, quat_distance
 from warp_regail import load_character
 from warp_regail.assets.kinematics import evaluate as numpy_kinematics
@@ -20,7 +20,7 @@ def assert_kinematics_match_mujoco(ours, character, q, qd, tolerance):
         assert np.abs(ours["link_angular_velocity"][i] - angular).max() <= tolerance * max(1.0, np.abs(angular).max())
 
 
-@pytest.mark.parametrize("name", CHARACTERS)
+@pytest.mark.parametrize("name", CHARACTERS + [FEATURES])
 def test_forward_kinematics_matches_mujoco(name, device):
     character = load_character(name)
     q, qd = random_state(character, np.random.default_rng(0), 16)
@@ -45,7 +45,7 @@ def test_link_velocities_are_derivatives_of_forward_kinematics(device):
     assert np.abs(finite - ours["link_linear_velocity"]).max() < 2e-2
 
 
-@pytest.mark.parametrize("name", CHARACTERS)
+@pytest.mark.parametrize("name", CHARACTERS + [FEATURES])
 def test_numpy_kinematics_of_assets_match_mujoco(name):
     """assets.kinematics (numpy, float64; clip checks and USD export use it) against MuJoCo, as the kernels are."""
     character = load_character(name)

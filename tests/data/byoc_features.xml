@@ -1,8 +1,9 @@
 <!-- Written for the tests: one MJCF with each feature of the "bring your own character" subset
      (docs/bring-your-own-character.md): euler with compiler eulerseq, xyaxes, axisangle and zaxis on
      bodies and geoms, <include>, <frame>, <contact><exclude>, cylinder and ellipsoid geoms, a hinge
-     without range, joint damping and springs (stiffness to springref), bodies of 1, 2 and 3 hinges, a
-     joint-less body between two jointed ones, and motor, general and velocity actuators. -->
+     without range, joint damping and springs (stiffness to springref), bodies of 1, 2 and 3 hinges,
+     hinges off the body origin and two hinges of one body at different pivots (the ankle), a joint-less
+     body between two jointed ones, and motor, general and velocity actuators. -->
 <mujoco model="byoc_features">
   <compiler angle="degree" eulerseq="zyx" inertiafromgeom="true"/>
   <option timestep="0.005"/>
@@ -39,10 +40,11 @@
         <joint name="hip_z" axis="0 0 1" range="-40 40"/>
         <geom name="thigh" type="capsule" fromto="0 0 0 0 0 -0.4" size="0.05"/>
         <body name="shin" pos="0 0 -0.42">
-          <joint name="knee" axis="0 1 0" range="0 150" damping="1.5"/>
+          <joint name="knee" pos="0 0 0.02" axis="0 1 0" range="0 150" damping="1.5"/>
           <geom name="shin" type="cylinder" fromto="0 0 0 0 0 -0.38" size="0.04"/>
           <body name="foot" pos="0 0 -0.42">
-            <joint name="ankle" axis="0 1 0" range="-40 40"/>
+            <joint name="ankle_y" pos="0 0 0.04" axis="0 1 0" range="-40 40"/>
+            <joint name="ankle_x" pos="0.01 0 0.02" axis="1 0 0.5" range="-30 30"/>
             <geom name="foot" type="box" size="0.1 0.04 0.02" pos="0.04 0 0" euler="0 3 0"/>
           </body>
         </body>

@@ -1,8 +1,8 @@
 """Characters: an MJCF subset -> links, Euler joints, limits, servo maxima, shapes and masses.
 
 The subset (DESIGN §3, docs/bring-your-own-character.md): one free root body; per body one joint made
-of one, two or three `hinge`s (intrinsic Euler angles in file order, all about the body origin or one
-common anchor) or a `ball` (read as three hinges x, y, z); passive joint damping and springs (stiffness
+of one, two or three `hinge`s (intrinsic Euler angles in file order, each about its own pivot) or a
+`ball` (read as three hinges x, y, z); passive joint damping and springs (stiffness
 towards springref); capsule, sphere and box geoms, and cylinders and ellipsoids (their exact MuJoCo
 mass and inertia; they collide as the capsule, sphere or box of `collision_shape`); `<inertial>` or
 mass from geoms and density (MuJoCo's rules); `<default>` classes, `<include>`, `<frame>`;
@@ -58,14 +58,15 @@ class Link:
 
 @dataclass
 class Joint:
-    """One 1- or 3-DOF joint: R = R(axis0, q0)·R(axis1, q1)·R(axis2, q2), intrinsic, about `anchor`."""
+    """One 1- to 3-DOF joint: R = R(axis0, q0)·R(axis1, q1)·R(axis2, q2), intrinsic, hinge k turning
+    about its pivot anchors[k] (carried, like its axis, by the hinges before it)."""
 
     name: str
     link: int
     dof_names: list
     dof_start: int  # first index in the joint-angle vector (qpos index 7 + dof_start)
     axes: np.ndarray  # (n, 3) unit axes in the link frame
-    anchor: np.ndarray  # rotation centre in the link frame (m)
+    anchors: np.ndarray  # (n, 3) pivot of each hinge in the link frame at rest (m)
     lower: np.ndarray  # (n,) Euler limits (rad)
     upper: np.ndarray
     armature: np.ndarray  # (n,) kg·m²

@@ -1,6 +1,6 @@
 """A character's kinematics in numpy (float64), for file work with no device: link poses and velocities
 of many states at once, and the rest pose. The same conventions as kernels/kinematics.py (MuJoCo's
-qpos/qvel layout, intrinsic Euler angles about transported axes, rotation about the joint anchor)."""
+qpos/qvel layout, intrinsic Euler angles about transported axes, each hinge about its own pivot)."""
 
 from __future__ import annotations
 
@@ -29,22 +29,22 @@ def evaluate(character: Character, q: np.ndarray, qd: np.ndarray | None = None) 
         raise ValueError(f"q has {q.shape[1]} coordinates per row, character '{character.name}' has nq = {character.nq}")
     n, links = len(q), character.links
     pos, quat = np.empty((n, len(links), 3)), np.empty((n, len(links), 4))
-    anchor_world = np.empty((n, len(links), 3))
+    anchor_world = np.zeros((n, character.num_dofs, 3))
     axis_world = np.zeros((n, character.num_dofs, 3))
-    pos[:, 0], quat[:, 0], anchor_world[:, 0] = q[:, :3], q[:, 3:7], q[:, :3]
+    pos[:, 0], quat[:, 0] = q[:, :3], q[:, 3:7]
     for i, link in enumerate(links[1:], start=1):
         parent = link.parent
-        body_pos = pos[:, parent] + _rotate(quat[:, parent], np.asarray(link.pos, float))
-        body_quat = quat_multiply(quat[:, parent], np.asarray(link.quat, float))
-        rot, anchor = body_quat, np.zeros(3)
+        origin = pos[:, parent] + _rotate(quat[:, parent], np.asarray(link.pos, float))
+        rot = quat_multiply(quat[:, parent], np.asarray(link.quat, float))
         if link.joint >= 0:
             joint = character.joints[link.joint]
-            anchor = np.asarray(joint.anchor, float)
-            for k, axis in enumerate(np.asarray(joint.axes, float)):
-                axis_world[:, joint.dof_start + k] = _rotate(rot, axis)
-                rot = quat_multiply(rot, _axis_angle_quat(axis, q[:, 7 + joint.dof_start + k]))
-        anchor_world[:, i] = body_pos + _rotate(body_quat, anchor)
-        pos[:, i], quat[:, i] = anchor_world[:, i] - _rotate(rot, anchor), rot
+            for k, (axis, anchor) in enumerate(zip(np.asarray(joint.axes, float), np.asarray(joint.anchors, float))):
+                dof = joint.dof_start + k
+                anchor_world[:, dof] = origin + _rotate(rot, anchor)
+                axis_world[:, dof] = _rotate(rot, axis)
+                rot = quat_multiply(rot, _axis_angle_quat(axis, q[:, 7 + dof]))
+                origin = anchor_world[:, dof] - _rotate(rot, anchor)
+        pos[:, i], quat[:, i] = origin, rot
     result = {"link_pos": pos, "link_quat": quat}
     if qd is None:
         return result
@@ -55,14 +55,16 @@ def evaluate(character: Character, q: np.ndarray, qd: np.ndarray | None = None) 
     linear[:, 0], angular[:, 0] = qd[:, :3], _rotate(quat[:, 0], qd[:, 3:6])
     for i, link in enumerate(links[1:], start=1):
         parent = link.parent
-        joint_angular = np.zeros((n, 3))
+        joint_angular, joint_linear = np.zeros((n, 3)), np.zeros((n, 3))
         if link.joint >= 0:
             joint = character.joints[link.joint]
-            rates = qd[:, 6 + joint.dof_start: 6 + joint.dof_start + joint.num_dofs]
-            joint_angular = np.einsum("nkj,nk->nj", axis_world[:, joint.dof_start: joint.dof_start + joint.num_dofs], rates)
+            for dof in range(joint.dof_start, joint.dof_start + joint.num_dofs):
+                rate = axis_world[:, dof] * qd[:, 6 + dof, None]
+                joint_angular += rate
+                joint_linear += np.cross(rate, pos[:, i] - anchor_world[:, dof])
         angular[:, i] = angular[:, parent] + joint_angular
         carried = linear[:, parent] + np.cross(angular[:, parent], pos[:, i] - pos[:, parent])
-        linear[:, i] = carried + np.cross(joint_angular, pos[:, i] - anchor_world[:, i])
+        linear[:, i] = carried + joint_linear
     result.update(link_linear_velocity=linear, link_angular_velocity=angular)
     return result
 
@@ -81,8 +83,8 @@ def link_orientations(character: Character, root_rotation: np.ndarray, angles: n
 
 
 def rest_pose(character: Character) -> tuple:
-    """Rest orientations W (L, 3, 3) and joint rotation centres (L, 3) (the link origin for the root and
-    welded links), with the root at the origin in its file orientation."""
+    """Rest orientations W (L, 3, 3) and joint rotation centres (L, 3) (the first hinge's pivot; the link
+    origin for the root and welded links), with the root at the origin in its file orientation."""
     orientation = link_orientations(character, quat_to_matrix(character.links[0].quat)[None],
                                     np.zeros((1, character.num_dofs)))[0]
     origin, centre = np.zeros((character.num_links, 3)), np.zeros((character.num_links, 3))
@@ -90,7 +92,7 @@ def rest_pose(character: Character) -> tuple:
         origin[i] = origin[link.parent] + orientation[link.parent] @ link.pos
         centre[i] = origin[i]
         if link.joint >= 0:
-            anchor = character.joints[link.joint].anchor
-            # The Euler rotation is about the anchor; at rest the link frame is just placed by pos.
+            anchor = character.joints[link.joint].anchors[0]
+            # The Euler rotation is about the pivots; at rest the link frame is just placed by pos.
             centre[i] = origin[i] + orientation[i] @ anchor
     return orientation, centre

@@ -252,13 +252,9 @@ class MjcfReader(AttributeReader):
             columns["spring_ref"].append(float(attrs.get("springref", 0.0)) * self.angle_scale)
             columns["anchors"].append(self.floats(hinge, attrs, "pos", 3, [0, 0, 0]))
             names.append(name)
-        anchors = columns["anchors"]
-        if any(np.abs(a - anchors[0]).max() > 1e-9 for a in anchors):
-            raise self.error(body, "the hinges of one body are at different pos (offset pivots are not supported): give "
-                                   "them one pos, or nest one body per pivot")
         index, n = len(self.joints), len(specs)
         joint = Joint(_joint_name(names, self.links[link].name), link, names, self.num_dofs, np.array(columns["axes"]),
-                      anchors[0], np.array(columns["lower"]), np.array(columns["upper"]), np.array(columns["armature"]),
+                      np.array(columns["anchors"]), np.array(columns["lower"]), np.array(columns["upper"]), np.array(columns["armature"]),
                       np.array(columns["damping"]), np.array(columns["stiffness"]), np.array(columns["spring_ref"]),
                       np.zeros(n), np.zeros(n), np.zeros(n))
         for k, (name, (hinge, attrs, *_)) in enumerate(zip(names, specs)):

@@ -14,9 +14,9 @@ def forward_kinematics(model: Model, state: State):
     wp.launch(
         kernels.forward_kinematics,
         dim=model.num_envs,
-        inputs=[state.q, model.link_parent, model.link_pos, model.link_rot, model.link_anchor,
+        inputs=[state.q, model.link_parent, model.link_pos, model.link_rot, model.dof_anchor,
                 model.link_dof_start, model.link_dof_count, model.dof_axis],
-        outputs=[state.link_transform, state.joint_anchor_world, state.dof_axis_world],
+        outputs=[state.link_transform, state.dof_anchor_world, state.dof_axis_world],
         device=model.device,
     )
 
@@ -26,7 +26,7 @@ def link_velocities(model: Model, state: State):
         kernels.link_velocities,
         dim=model.num_envs,
         inputs=[state.qd, model.link_parent, model.link_dof_start, model.link_dof_count,
-                state.link_transform, state.joint_anchor_world, state.dof_axis_world],
+                state.link_transform, state.dof_anchor_world, state.dof_axis_world],
         outputs=[state.link_linear_velocity, state.link_angular_velocity],
         device=model.device,
     )

@@ -23,10 +23,10 @@ class Model:
     link_parent: wp.array
     link_pos: wp.array
     link_rot: wp.array
-    link_anchor: wp.array
     link_dof_start: wp.array
     link_dof_count: wp.array
     dof_axis: wp.array
+    dof_anchor: wp.array  # (num_dofs,) pivot of each hinge in its link frame (m)
     dof_parent: wp.array  # (nv,) the previous DOF on the path to the root (-1 for the first root DOF)
     link_mass: wp.array
     link_com: wp.array
@@ -51,12 +51,11 @@ class Model:
         links = character.links
         dof_start = np.zeros(len(links), dtype=np.int32)
         dof_count = np.zeros(len(links), dtype=np.int32)
-        anchor = np.zeros((len(links), 3), dtype=np.float32)
         for joint in character.joints:
             dof_start[joint.link] = joint.dof_start
             dof_count[joint.link] = joint.num_dofs
-            anchor[joint.link] = joint.anchor
         axes = np.concatenate([joint.axes for joint in character.joints]) if character.joints else np.zeros((0, 3))
+        anchors = np.concatenate([joint.anchors for joint in character.joints]) if character.joints else np.zeros((0, 3))
         last_dof = np.full(len(links), 5)  # the last DOF at or above each link; the root's are 0..5
         dof_parent = np.arange(-1, character.nv - 1)
         for index, link in enumerate(links[1:], start=1):
@@ -80,10 +79,10 @@ class Model:
             link_parent=array(np.array([link.parent for link in links], dtype=np.int32), int),
             link_pos=array(np.array([link.pos for link in links], dtype=np.float32), wp.vec3),
             link_rot=array(np.array([_wxyz_to_xyzw(link.quat) for link in links]), wp.quat),
-            link_anchor=array(anchor, wp.vec3),
             link_dof_start=array(dof_start, int),
             link_dof_count=array(dof_count, int),
             dof_axis=array(axes.astype(np.float32), wp.vec3),
+            dof_anchor=array(anchors.astype(np.float32), wp.vec3),
             dof_parent=array(dof_parent.astype(np.int32), int),
             link_mass=array(np.array([link.mass for link in links], dtype=np.float32), float),
             link_com=array(np.array([link.com for link in links], dtype=np.float32), wp.vec3),
@@ -105,7 +104,7 @@ class State:
     q: wp.array  # (num_envs, nq)
     qd: wp.array  # (num_envs, nv)
     link_transform: wp.array  # (num_envs, num_links) world pose of each link frame
-    joint_anchor_world: wp.array  # (num_envs, num_links) rotation centre of each link's joint
+    dof_anchor_world: wp.array  # (num_envs, num_dofs) world pivot of each hinge
     dof_axis_world: wp.array  # (num_envs, num_dofs) transported Euler axes in world
     link_linear_velocity: wp.array  # (num_envs, num_links) world velocity of the link origin (m/s)
     link_angular_velocity: wp.array  # (num_envs, num_links) world angular velocity (rad/s)
@@ -136,7 +135,7 @@ class State:
             q=wp.array(rest, dtype=float, device=model.device),
             qd=zeros((n, c.nv), float),
             link_transform=zeros((n, c.num_links), wp.transform),
-            joint_anchor_world=zeros((n, c.num_links), wp.vec3),
+            dof_anchor_world=zeros((n, max(c.num_dofs, 1)), wp.vec3),
             dof_axis_world=zeros((n, max(c.num_dofs, 1)), wp.vec3),
             link_linear_velocity=zeros((n, c.num_links), wp.vec3),
             link_angular_velocity=zeros((n, c.num_links), wp.vec3),

@@ -36,8 +36,8 @@ def record_kinematics(sim) -> list:
     m, s, n = sim.model, sim.state, sim.num_envs
     return [
         launch(sim, kinematics_kernels.forward_kinematics, n,
-               [s.q, m.link_parent, m.link_pos, m.link_rot, m.link_anchor, m.link_dof_start, m.link_dof_count, m.dof_axis],
-               [s.link_transform, s.joint_anchor_world, s.dof_axis_world]),
+               [s.q, m.link_parent, m.link_pos, m.link_rot, m.dof_anchor, m.link_dof_start, m.link_dof_count, m.dof_axis],
+               [s.link_transform, s.dof_anchor_world, s.dof_axis_world]),
         launch(sim, dynamics.spatial_inertias, (n, m.num_links),
                [s.link_transform, m.link_mass, m.link_com, m.link_inertia], [s.link_moment, s.link_rot_inertia]),
     ]
@@ -49,15 +49,15 @@ def record_dynamics(sim) -> list:
     return [
         launch(sim, dynamics.bias_forces, n,
                [s.qd, sim.gravity, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
-               s.joint_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, c.link_force, c.link_torque],
+               s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, c.link_force, c.link_torque],
                [s.link_spatial_velocity, s.link_bias_acceleration, s.link_wrench, s.bias_force]),
         launch(sim, dynamics.bias_velocity_derivative, n,
                [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
-               s.joint_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity],
+               s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity],
                [s.dof_bias_acceleration, s.dof_wrench, s.bias_velocity_derivative]),
         launch(sim, dynamics.mass_matrix, n,
                [m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, m.dof_armature, s.link_transform,
-               s.joint_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia],
+               s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia],
                [s.composite_mass, s.composite_moment, s.composite_inertia, s.mass_matrix]),
     ]
 
@@ -131,7 +131,7 @@ def record_substep(sim) -> list:
     if sim.conserve_momentum:
         launches.append(launch(sim, integrate.momentum_projection, n,
                                [sim.target_momentum, m.link_parent, m.link_dof_start, m.link_dof_count,
-                               m.link_mass, s.link_transform, s.joint_anchor_world, s.dof_axis_world, s.link_moment,
+                               m.link_mass, s.link_transform, s.dof_anchor_world, s.dof_axis_world, s.link_moment,
                                s.link_rot_inertia],
                                [s.link_spatial_velocity, s.qd]))
     return launches
@@ -169,7 +169,7 @@ def record_contacts(sim) -> list:
     rows = launch(sim, constraints.contact_rows, n,
                   [s.qd, sim.projectile_velocity_array, sim.free_velocity, sl.body_a, sl.body_b, sim.slot_point_a,
                   sim.slot_point_b, sim.slot_normal, sim.slot_distance, m.link_parent, m.link_dof_start,
-                  m.link_dof_count, s.link_transform, s.joint_anchor_world, s.dof_axis_world,
+                  m.link_dof_count, s.link_transform, s.dof_anchor_world, s.dof_axis_world,
                   sim.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, sim.gravity,
                   sim.contact_margin, reach, sim.timestep, sim.contact_time_constant,
                   CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_limit_rows, sim.slot_impulse],
@@ -184,7 +184,7 @@ def record_velocities(sim) -> list:
     m, s = sim.model, sim.state
     return [
         launch(sim, kinematics_kernels.link_velocities, sim.num_envs,
-               [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, s.link_transform, s.joint_anchor_world,
+               [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, s.link_transform, s.dof_anchor_world,
                s.dof_axis_world],
                [s.link_linear_velocity, s.link_angular_velocity]),
     ]

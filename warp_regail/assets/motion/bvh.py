@@ -241,7 +241,7 @@ def character_bvh(character: Character, units_m: float = 0.01, up: str = "y", fo
     parents = [link.parent for link in character.links]
     for i, link in enumerate(character.links):
         if i not in parents:  # a leaf: its End Site lies twice as far as its centre of mass
-            anchor = character.joints[link.joint].anchor if link.joint >= 0 else np.zeros(3)
+            anchor = character.joints[link.joint].anchors[0] if link.joint >= 0 else np.zeros(3)
             end_sites[i] = axes.T @ rest[i] @ (2.0 * (link.com - anchor)) / units_m
     return Bvh(names, parents, np.array(offsets), channels, end_sites, 1.0, np.zeros((0, 0)))
 
