@@ -71,6 +71,13 @@ def command_export(args) -> dict:
     return {"character": character.name, "clip": path, "out": args.out, "frames": clip.num_frames, "fps": clip.fps}
 
 
+def command_convert(args) -> dict:
+    from warp_regail.tools.convert import convert
+
+    return convert(args.character, args.out, args.kp_max, args.kd_max, args.torque_max, args.springs_as_servos,
+                   args.feet, args.hands, args.head, args.device)
+
+
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
 
 
@@ -207,7 +214,13 @@ def print_report(report: dict, as_json: bool):
         print(json.dumps(report, default=_json_default))
         return
     for key, value in report.items():
-        if isinstance(value, dict) and all(isinstance(v, dict) for v in value.values()):
+        if isinstance(value, dict) and not value:
+            print(f"{key:>26}: none")
+        elif isinstance(value, dict) and all(isinstance(v, str) for v in value.values()):  # reasons: one a line
+            print(f"{key:>26}:")
+            for name, text in value.items():
+                print(f"{'':>28}{name}: {text}")
+        elif isinstance(value, dict) and all(isinstance(v, dict) for v in value.values()):
             print(f"{key:>26}:")
             for name, fields in value.items():
                 print(f"{'':>28}{name}: " + ", ".join(f"{k} {_short(v)}" for k, v in fields.items()))
@@ -299,6 +312,21 @@ def build_parser() -> argparse.ArgumentParser:
     validate.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     validate.set_defaults(run=command_validate, failed=lambda report: not report["passed"])
 
+    conversion = commands.add_parser("convert", help="write a public MJCF in our subset (both our loader and MuJoCo load it)")
+    conversion.add_argument("--character", required=True, help="the MJCF file to convert")
+    conversion.add_argument("--out", required=True, help="the MJCF file to write")
+    conversion.add_argument("--kp-max", type=float, help="servo stiffness max (N·m/rad) of DOFs the file gives no position servo")
+    conversion.add_argument("--kd-max", type=float, help="servo damping max (N·m·s/rad) of those DOFs")
+    conversion.add_argument("--torque-max", type=float, help="torque limit (N·m) of DOFs the file gives none")
+    conversion.add_argument("--springs-as-servos", action="store_true",
+                            help="joint stiffness/damping are PD gains (Isaac Gym files): make them servo maxima, not springs")
+    conversion.add_argument("--feet", nargs="+", help="foot links (default: inferred from the rest pose)")
+    conversion.add_argument("--hands", nargs="+", help="hand links (default: inferred)")
+    conversion.add_argument("--head", help="head link (default: inferred)")
+    conversion.add_argument("--device", default=None, help="cpu or cuda (the rest-overlap check)")
+    conversion.add_argument("--json", action="store_true", help="print one JSON object as the last line")
+    conversion.set_defaults(run=command_convert)
+
     stress_test = commands.add_parser("stress", help="random targets and gains on a character: NaN envs, penetration, limits")
     stress_test.add_argument("--character", required=True, help="bundled character name or MJCF file")
     stress_test.add_argument("--envs", type=int, default=32)
@@ -339,6 +367,8 @@ def main(argv=None) -> int:
         report = args.run(args)
     except USER_ERRORS as error:
         print(f"train.py {args.command}: error: {error}", file=sys.stderr)
+        if getattr(args, "json", False):  # the problems as data: a file's every problem, one string each
+            print(json.dumps({"error": str(error).splitlines()[0], "problems": getattr(error, "problems", [str(error)])}))
         return 1
     print_report(report, args.json)
     return 1 if getattr(args, "failed", lambda report: False)(report) else 0

@@ -97,6 +97,15 @@ BAD = [
     ("unknown default class", '<geom fromto', '<geom class="nope" fromto', "unknown default class 'nope'", "nope"),
     ("custom field names an unknown link", "</mujoco>", '<custom><text name="regail_feet" data="foot"/></custom>\n</mujoco>',
      "unknown link 'foot'", "regail_feet"),
+    ("actuator on a tendon", 'joint="arm_x" kp', 'tendon="hamstring" kp', "an actuator on tendon 'hamstring'", "hamstring"),
+    ("general with activation dynamics", '<position joint="arm_x" kp="100" kv="10" forcerange="-20 20"/>',
+     '<general joint="arm_x" dyntype="integrator"/>', "activation dynamics", "dyntype"),
+    ("ball joint with a spring", '<joint name="arm_x" axis="1 0 0" range="-90 90"/>\n        <joint name="arm_y" axis="0 1 0" range="-45 45"/>\n        <joint name="arm_z" axis="0 0 1" range="-30 30"/>',
+     '<joint name="arm_b" type="ball" stiffness="5"/>', "stiffness on a ball joint", "arm_b"),
+    ("joint inside a frame", '<geom fromto', '<frame pos="0 0 0.1"><joint name="lost"/></frame><geom fromto',
+     "a joint inside a <frame>", "<frame"),
+    ("missing include", "<actuator>", '<include file="nothere.xml"/><actuator>', "nothere.xml not found", "nothere.xml"),
+    ("height field geom", 'type="sphere" size="0.1"', 'type="hfield" size="0.1"', "geom type 'hfield'", 'type="hfield"'),
 ]
 
 

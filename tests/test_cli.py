@@ -64,9 +64,11 @@ def test_export_writes_the_clip_as_usd(tmp_path):
 
 def test_validate_agrees_with_mujoco_on_a_third_party_file():
     result = train("validate", "--character", os.path.join(DATA, "thirdparty_humanoid.xml"), "--states", "2", "--json")
-    assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["passed"] and report["errors"]["mass_matrix"] <= 1e-5 and report["stability"]["finite"]
+    assert report["errors"]["mass_matrix"] <= 1e-5 and report["stability"]["finite"] and report["settle"]["passed"]
+    # MuJoCo agrees, but the file's right arm, turned 10 deg inward, rests in the right thigh: validate says so.
+    assert result.returncode == 1 and set(report["failed"]) == {"rest_overlap"}
+    assert "right_hand-right_thigh" in report["failed"]["rest_overlap"]
     result = train("validate", "--character", "humanoid", "--states", "0")
     assert result.returncode == 1 and "--states" in result.stderr and "Traceback" not in result.stderr
     result = train("bench", "physics", "--envs", "0")

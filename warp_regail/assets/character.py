@@ -100,6 +100,7 @@ class Character:
     excluded: set = field(default_factory=set)  # frozensets {link a, link b} of <contact><exclude> pairs
     warnings: list = field(default_factory=list)  # 'file:line: <element>: what was assumed' strings
     servo_inferred: list = field(default_factory=list)  # DOF names without a position servo in the file
+    dropped: list = field(default_factory=list)  # 'file:line: <element>: left out (why)' (read with drop_unsupported)
 
     @property
     def num_links(self) -> int:

@@ -141,12 +141,16 @@ class Defaults:
 IGNORED = {"visual", "statistic", "size", "asset", "light", "camera", "site", "sensor", "keyframe", "extension"}
 # Elements outside the subset, with what to do instead (the rejection names the element and its line).
 UNSUPPORTED = {
-    "tendon": "tendons are not simulated: remove <tendon> (and actuators on tendons); couple joints in the policy instead",
-    "equality": "equality constraints are not simulated: remove <equality> (weld bodies by giving them no joint)",
+    "tendon": "tendons are not simulated: remove <tendon> (and actuators on tendons), or `train.py convert` the file "
+              "(it leaves them out); couple joints in the policy instead",
+    "equality": "equality constraints are not simulated: remove <equality> (weld bodies by giving them no joint), or "
+                "`train.py convert` the file (it leaves them out)",
     "flexcomp": "deformables are not simulated: remove the element",
     "deformable": "deformables are not simulated: remove the element",
     "composite": "composites are not simulated: remove the element",
 }
+# Of those, what `train.py convert` may leave out: they only constrain motion (FK, H and C stay the file's).
+DROPPABLE = {"tendon": "tendons are not simulated", "equality": "equality constraints are not simulated"}
 ORIENTATIONS = ("quat", "axisangle", "zaxis", "euler", "xyaxes")
 _POSE = {"pos", *ORIENTATIONS}
 # Attributes per element: those we read, plus those that only affect rendering or MuJoCo's own solver.
@@ -167,13 +171,13 @@ ATTRIBUTES = {
              "conaffinity", "condim", "friction", "solref", "solimp", "margin", "gap", "priority", "solmix", "user",
              "mesh"} | _POSE,
     "inertial": {"mass", "diaginertia", "fullinertia"} | _POSE,
-    "position": {"name", "joint", "kp", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
+    "position": {"name", "joint", "tendon", "kp", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
                  "gear", "user", "group"},
-    "velocity": {"name", "joint", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
+    "velocity": {"name", "joint", "tendon", "kv", "forcerange", "forcelimited", "ctrlrange", "ctrllimited", "class",
                  "gear", "user", "group"},
-    "motor": {"name", "joint", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class",
+    "motor": {"name", "joint", "tendon", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class",
               "user", "group"},
-    "general": {"name", "joint", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class", "user",
+    "general": {"name", "joint", "tendon", "gear", "ctrlrange", "ctrllimited", "forcerange", "forcelimited", "class", "user",
                 "group", "gaintype", "biastype", "gainprm", "biasprm", "dyntype"},
     "exclude": {"name", "body1", "body2"},
     "text": {"name", "data"},

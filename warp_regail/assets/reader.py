@@ -10,7 +10,7 @@ import numpy as np
 
 from .character import (CHARACTER_DIR, MASS_SHAPES, Character, Joint, Link, Shape, collision_shape, shape_mass_from_given,
                         shape_mass_inertia)
-from .mjcf import IGNORED, UNSUPPORTED, AttributeReader, CharacterError, Defaults, Element, parse_xml
+from .mjcf import DROPPABLE, IGNORED, UNSUPPORTED, AttributeReader, CharacterError, Defaults, Element, parse_xml
 from .rotations import matrix_to_quat, quat_from_z_to, quat_multiply, quat_to_matrix
 
 DEFAULT_RANGE_DEG = 180.0  # a hinge without range: ±180°, a full turn (what MuJoCo allows unlimited), with a warning
@@ -32,17 +32,22 @@ def character_path(name_or_path: str) -> str:
     return path
 
 
-def load_character(name_or_path: str) -> Character:
+def load_character(name_or_path: str, drop_unsupported: bool = False) -> Character:
+    """drop_unsupported (what `train.py convert` reads with): tendons, equality constraints, explicit
+    contact pairs, actuators on tendons and joint frictionloss are left out and listed in
+    `character.dropped` instead of being problems."""
     path = character_path(name_or_path)
-    return MjcfReader(path).read()
+    return MjcfReader(path, drop_unsupported).read()
 
 
 class MjcfReader(AttributeReader):
     """One MJCF file -> Character: bodies, joints, geoms, inertia, actuators, custom fields. Every problem
     of the file is collected and raised together as one CharacterError (`problems` lists them)."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, drop_unsupported: bool = False):
         super().__init__(path)
+        self.drop_unsupported = drop_unsupported
+        self.dropped: list[str] = []  # 'file:line: <element>: what was left out' (drop_unsupported only)
         self.root = parse_xml(path)
         self.defaults = Defaults(self.root, path)
         self.inertia_from_geom = "auto"
@@ -78,6 +83,8 @@ class MjcfReader(AttributeReader):
                     worldbody = element
                 elif element.tag in ("actuator", "custom", "contact"):
                     {"actuator": actuators, "custom": custom, "contact": contact}[element.tag].extend(element.children)
+                elif element.tag in DROPPABLE and self.drop_unsupported:
+                    self.dropped.append(f"{element.where(self.path)}: left out ({DROPPABLE[element.tag]})")
                 elif element.tag in UNSUPPORTED:
                     raise self.error(element, UNSUPPORTED[element.tag])
                 elif element.tag != "default" and element.tag not in IGNORED:
@@ -105,6 +112,7 @@ class MjcfReader(AttributeReader):
         self.raise_problems()
         character.warnings = self.warnings
         character.servo_inferred = self.servo_inferred
+        character.dropped = self.dropped
         return character
 
     def read_worldbody(self, worldbody: Element):
@@ -230,8 +238,11 @@ class MjcfReader(AttributeReader):
             if name in self.hinges or name in names:
                 raise self.error(hinge, f"joint name '{name}' is used twice")
             if float(attrs.get("frictionloss", 0.0)) != 0.0:
-                raise self.error(hinge, f"frictionloss={attrs['frictionloss']} (dry joint friction) is not modelled: set it "
-                                        "to 0 or remove it (joint damping is modelled)")
+                if not self.drop_unsupported:
+                    raise self.error(hinge, f"frictionloss={attrs['frictionloss']} (dry joint friction) is not modelled: set "
+                                            "it to 0 or remove it (joint damping is modelled), or `train.py convert` the file")
+                self.dropped.append(f"{hinge.where(self.path)}: frictionloss={attrs['frictionloss']} left out (dry joint "
+                                    "friction is not modelled)")
             if float(attrs.get("ref", 0.0)) != 0.0:
                 raise self.error(hinge, f"ref={attrs['ref']} (a non-zero rest angle) is not supported: set it to 0 and turn "
                                         "the body's quat instead")
@@ -362,6 +373,12 @@ class MjcfReader(AttributeReader):
         target = attrs.get("joint")
         if target in self.skipped:
             return
+        if "tendon" in attrs:
+            if self.drop_unsupported:
+                self.dropped.append(f"{element.where(self.path)}: left out (an actuator on tendon '{attrs['tendon']}')")
+                return
+            raise self.error(element, f"an actuator on tendon '{attrs['tendon']}': tendons are not simulated (remove it, "
+                                      "or `train.py convert` the file)")
         if target not in self.hinges:
             raise self.error(element, f"actuator on unknown joint '{target}' (ball joints are driven per hinge: name_x, name_y, name_z)")
         index, k, _ = self.hinges[target]
@@ -400,16 +417,24 @@ class MjcfReader(AttributeReader):
 
     def infer_servos(self):
         """DOFs with a torque limit and no servo stiffness (motor, velocity, torque-only general): kp_max =
-        τ_max / SERVO_SATURATION_RAD, kd_max = SERVO_DAMPING_RATIO_S · kp_max unless the file gives kv."""
+        τ_max / SERVO_SATURATION_RAD, kd_max = SERVO_DAMPING_RATIO_S · kp_max unless the file gives kv; a
+        servo without a torque limit saturates by the same rule, τ_max = SERVO_SATURATION_RAD · kp_max."""
+        unlimited = []
         for joint in self.joints:
             for k, name in enumerate(joint.dof_names):
                 if joint.stiffness_max[k] > 0:
+                    if joint.torque_limit[k] == 0:
+                        joint.torque_limit[k] = SERVO_SATURATION_RAD * joint.stiffness_max[k]
+                        unlimited.append(name)
                     continue
                 self.servo_inferred.append(name)
                 if joint.torque_limit[k] > 0:
                     joint.stiffness_max[k] = joint.torque_limit[k] / SERVO_SATURATION_RAD
                     if joint.damping_max[k] == 0:
                         joint.damping_max[k] = SERVO_DAMPING_RATIO_S * joint.stiffness_max[k]
+        if unlimited:
+            self.warnings.append(f"{self.path}: {len(unlimited)} servos have no forcerange ({', '.join(unlimited[:4])}"
+                                 f"{', …' if len(unlimited) > 4 else ''}): torque limit = kp_max · {SERVO_SATURATION_RAD} rad")
         if self.servo_inferred:
             passive = [n for j in self.joints for k, n in enumerate(j.dof_names) if j.stiffness_max[k] == 0]
             self.warnings.append(
@@ -421,6 +446,10 @@ class MjcfReader(AttributeReader):
 
     def read_contact(self, element: Element, character: Character):
         if element.tag == "pair":
+            if self.drop_unsupported:
+                self.dropped.append(f"{element.where(self.path)}: left out (self-collision covers every pair that is not "
+                                    "adjacent or excluded)")
+                return
             raise self.error(element, "explicit contact pairs are not supported: self-collision covers every pair that "
                                       "is not adjacent or excluded; remove the <pair>")
         if element.tag != "exclude":
