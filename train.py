@@ -42,20 +42,33 @@ def read_joint_map(path):
         raise InputError(f"{path}:{error.lineno}: joint map is not valid JSON ({error.msg})") from None
 
 
+def clip_options(args):
+    from warp_regail.assets.motion import ClipOptions
+
+    return ClipOptions(strict=False, warnings_fatal=args.strict, blend_seams=not args.no_blend,
+                       stance_height_m=args.stance_height, stance_speed_m_s=args.stance_speed, ground=args.ground)
+
+
+def load_clip_of(args, character, path):
+    from warp_regail.assets import motion
+
+    return motion.load_any_clip(path, character, args.format, read_joint_map(args.joint_map), clip_options(args),
+                                skeleton=args.skeleton, units_m=args.units, up=args.up, forward=args.forward, loop=args.loop)
+
+
 def command_clip(args) -> dict:
     from warp_regail import load_character
     from warp_regail.assets import motion
 
     character = load_character(args.character)
-    path = args.clip
-    if path is None:
-        path = motion.bundled_clip_path(character)
-        if not os.path.exists(path):  # a character file without a bundled clip: report the character
-            return character_report(character)
+    path = args.clip or motion.bundled_clip_path(character)
+    if path is None:  # a character file of one's own and no clip: report the character
+        return character_report(character)
     kind = args.format or motion.clip_format(path)
-    clip = motion.load_any_clip(path, character, kind, read_joint_map(args.joint_map))
+    clip = load_clip_of(args, character, path)
     report = {"clip": path, "format": kind}
     report.update(motion.summary(clip, character))
+    report["passed"] = report["valid"] and not (args.strict and report["warnings"])
     return report
 
 
@@ -66,7 +79,9 @@ def command_export(args) -> dict:
 
     character = load_character(args.character)
     path = args.clip or motion.bundled_clip_path(character)
-    clip = motion.load_any_clip(path, character, args.format, read_joint_map(args.joint_map))
+    if path is None:
+        raise _input_error(f"character {args.character} has no bundled clip: give --clip FILE")
+    clip = load_clip_of(args, character, path)
     export_clip(character, clip.q(), clip.fps, args.out)
     return {"character": character.name, "clip": path, "out": args.out, "frames": clip.num_frames, "fps": clip.fps}
 
@@ -107,10 +122,18 @@ def command_train(args) -> dict:
             raise _input_error(f"{run_dir}: nothing to resume (config.yaml and {CHECKPOINT} are needed)")
         config = load_config(path, args.overrides)
     else:
+        from warp_regail.assets.reader import character_path
+
         overrides = list(args.overrides) + [f"device={args.device}"]
+        preset = args.character
+        if character_path(args.character) == args.character:  # a file of one's own: the humanoid recipe with it
+            preset = "humanoid"
+            overrides.append(f"character={args.character}")
+        if args.clip is not None:
+            overrides.append(f"clip={args.clip}")
         if args.envs is not None:
             overrides.append(f"env.num_envs={args.envs}")
-        config = load_config(args.config or config_path(args.character, args.task, args.device), overrides)
+        config = load_config(args.config or config_path(preset, args.task, args.device), overrides)
         run_dir = args.run_dir or os.path.join("runs", f"{os.path.splitext(os.path.basename(config.character))[0]}_{config.task.name}")
     if config.device == "cpu":
         torch.set_num_threads(max(1, min(4, os.cpu_count() or 1)))
@@ -248,21 +271,35 @@ def build_parser() -> argparse.ArgumentParser:
 
     def clip_source(command, required_character=True):
         command.add_argument("--character", required=required_character, help="bundled character name or MJCF file")
-        command.add_argument("--clip", help="clip file (default: the character's bundled walk)")
-        command.add_argument("--format", choices=["native", "deepmimic", "bvh"], help="clip format (default: from the extension)")
-        command.add_argument("--joint-map", help="JSON file mapping the clip's joint names to ours (DeepMimic, BVH)")
+        command.add_argument("--clip", help="clip file: ours, DeepMimic, BVH or AMP .npy (default: the character's bundled walk)")
+        command.add_argument("--format", choices=["native", "deepmimic", "bvh", "amp"], help="clip format (default: from the content)")
+        command.add_argument("--joint-map", help="JSON file mapping the clip's joint names to ours (DeepMimic, BVH, AMP)")
+        command.add_argument("--skeleton", help="DeepMimic: the clip's character file (default: the humanoid3d layout)")
+        command.add_argument("--units", type=float, default=0.01, help="BVH: metres per file unit (default 0.01, centimetres)")
+        command.add_argument("--up", default="y", help="BVH: the file's up axis, e.g. y, z, -z (default y)")
+        command.add_argument("--forward", default="z", help="BVH: the axis its character faces at rest (default z)")
+        command.add_argument("--loop", action="store_true", help="BVH, AMP: the frames are one open cycle")
+        command.add_argument("--ground", choices=["lowest", "feet", "none"], default="lowest",
+                             help="imports: z = 0 at the clip's lowest foot point (default), at the lower foot in "
+                                  "every frame (feet: a walk's mocap feet that hover or dig in), or the file's heights")
+        command.add_argument("--no-blend", action="store_true", help="imports: keep a loop's seam as the file has it")
+        command.add_argument("--stance-height", type=float, help="stance check: foot height in m (default: 0.02 scaled with speed)")
+        command.add_argument("--stance-speed", type=float, help="stance check: foot speed in m/s (default: 0.1 scaled with speed, fps)")
+        command.add_argument("--strict", action="store_true", help="warnings (seam, stance, alternation) fail too")
         command.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
     clip = commands.add_parser("clip", help="load and validate a reference clip, print its summary")
     clip_source(clip)
-    clip.set_defaults(run=command_clip, failed=lambda report: report.get("valid") is False)
+    clip.set_defaults(run=command_clip, failed=lambda report: report.get("passed") is False)
 
     export = commands.add_parser("export", help="write a reference clip as a USD file")
     clip_source(export)
     export.add_argument("--out", required=True, help="output .usd (binary) or .usda file")
     export.set_defaults(run=command_export)
     train = commands.add_parser("train", help="train a policy with PPO + GAIL (default: a short humanoid walk on the CPU)")
-    train.add_argument("--character", default="humanoid", help="bundled character name (default humanoid)")
+    train.add_argument("--character", default="humanoid",
+                       help="bundled character name (default humanoid), or an MJCF file (trained with the humanoid recipe)")
+    train.add_argument("--clip", help="reference clip: ours, DeepMimic, BVH or AMP .npy (default: the bundled walk)")
     train.add_argument("--task", default="walk", help="task preset: configs/<character>_<task>.yaml (default walk)")
     train.add_argument("--envs", type=int, help="number of parallel envs (config: env.num_envs)")
     train.add_argument("--device", default="cpu", choices=["cpu", "cuda"], help="simulation and learner device")

@@ -44,7 +44,7 @@ import numpy as np
 
 from warp_regail import load_character
 from warp_regail.assets.kinematics import evaluate, rest_pose
-from warp_regail.assets.motion import Clip, foot_contact_points, joint_layout, load_clip, save_clip, summary
+from warp_regail.assets.motion import Clip, ClipOptions, foot_contact_points, joint_layout, load_clip, save_clip, summary
 from warp_regail.assets.rotations import matrix_from_euler, matrix_to_quat, quat_to_matrix
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -244,7 +244,8 @@ def main(argv):
         character = load_character(name)
         path = os.path.join(HERE, f"{name}_walk.json")
         save_clip(author(character), path)
-        clip = load_clip(path, character, strict="--no-check" not in argv)
+        check = "--no-check" not in argv  # our walks pass every check, warnings included
+        clip = load_clip(path, character, ClipOptions(strict=check, warnings_fatal=check))
         report = summary(clip, character)
         print(path, {k: report[k] for k in ("frames", "fps", "duration_s", "mean_root_speed_m_s", "stance_fraction",
                                             "touchdown_order", "worst_limit_violation_rad", "valid")})

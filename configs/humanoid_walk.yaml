@@ -3,6 +3,7 @@
 #   ASE, MimicKit (amp_humanoid), ML-Agents (GAIL, Crawler/Walker examples): notes/learner.md, § given;
 #   [inferred] = our choice where no source fixes the value (the reason follows).
 character: humanoid                 # ReGAIL §3: the humanoid of characters/humanoid.xml
+clip: ""                            # [inferred] "" = characters/humanoid_walk.json; train.py --clip FILE for another (DeepMimic, BVH, AMP, ours)
 seed: 0                             # [inferred] any fixed seed; a run is reproducible from it on the CPU
 device: cpu                         # DESIGN §6: torch on the CPU where there is no GPU; train.py --device
 

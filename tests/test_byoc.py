@@ -229,7 +229,7 @@ def test_json_errors_list_every_problem(tmp_path):
 
 def test_convert_then_validate_a_public_humanoid_on_the_command_line(tmp_path):
     """The README's first steps on MuJoCo's humanoid (a tendon, hinges at different pivots): convert in
-    one command, and validate passes."""
+    one command, validate passes, and clip without --clip reports the character, not the bundled walk."""
     out = tmp_path / "ours.xml"
     result = train("convert", "--character", public("mujoco_humanoid.xml"), "--out", str(out), "--json")
     assert result.returncode == 0, result.stderr
@@ -237,3 +237,6 @@ def test_convert_then_validate_a_public_humanoid_on_the_command_line(tmp_path):
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["passed"] and report["failed"] == {} and report["settle"]["finite"]
+    result = train("clip", "--character", public("amp_humanoid.xml"), "--json")  # model name "humanoid", like ours
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert result.returncode == 0 and report["links"] == 15 and "clip" not in report

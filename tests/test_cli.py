@@ -29,7 +29,8 @@ def test_clip_command_imports_deepmimic_and_reports_a_character_file():
     result = train("clip", "--character", "humanoid", "--clip", shared_data("humanoid3d_walk.txt"), "--json")
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["format"] == "deepmimic" and report["touchdown_order"] == ["right_foot", "left_foot"]
-    assert report["valid"] is False and result.returncode == 1  # the clip's known seams fail the loop check
+    assert report["valid"] and result.returncode == 0  # the clip's known seams are blended, with a warning
+    assert [name for name, check in report["checks"].items() if not check["ok"]] == ["seams"]
     result = train("clip", "--character", os.path.join(DATA, "thirdparty_humanoid.xml"), "--json")
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert result.returncode == 0 and report["links"] == 9 and report["dofs"] == 17

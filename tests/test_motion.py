@@ -217,9 +217,9 @@ def test_kernel_velocities_match_finite_differences_over_the_clips(name, humanoi
 
 
 def test_humanoid_clip_is_a_valid_straight_walk(humanoid):
-    clip = motion.load_clip(CLIPS["humanoid"], humanoid)  # strict: raises if a check fails
+    clip = motion.load_clip(CLIPS["humanoid"], humanoid, motion.ClipOptions(warnings_fatal=True))  # raises if any check fails
     report = clip.report
-    assert report.ok, [c.message for c in report.failures()]
+    assert not report.failures(), [c.message for c in report.failures()]
     assert 1.2 <= report.mean_root_speed_m_s <= 1.4
     assert 1.0 <= clip.duration <= 1.1 and 105 <= 2 * 60 / clip.duration <= 115  # one stride = two steps
     assert abs(clip.loop_offset[1]) < 0.01 * abs(clip.loop_offset[0])  # straight
@@ -231,7 +231,7 @@ def test_humanoid_clip_is_a_valid_straight_walk(humanoid):
 def test_quadruped_clip_is_a_lateral_sequence_walk(quadruped, device):
     clip = motion.load_clip(CLIPS["quadruped"], quadruped)
     report = clip.report
-    assert report.ok, [c.message for c in report.failures()]
+    assert not report.failures(), [c.message for c in report.failures()]
     assert 0.9 <= report.mean_root_speed_m_s <= 1.1
     sequence = [name.replace("_paw", "") for name in report.touchdown_order]
     start = sequence.index("hind_left")
@@ -251,7 +251,7 @@ def test_validation_catches_broken_clips(humanoid, tmp_path):
     knee = names.index("right_knee_y")
 
     def copy():
-        return motion.load_clip(CLIPS["humanoid"], humanoid, strict=False)
+        return motion.load_clip(CLIPS["humanoid"], humanoid, motion.ClipOptions(strict=False))
 
     over = copy()
     over.joint_angles[10, knee] = humanoid.dof_array("upper")[knee] + 0.2
@@ -280,9 +280,16 @@ def test_validation_catches_broken_clips(humanoid, tmp_path):
             hopping.joint_angles[:, names.index(f"left_{side}_{axis}")] = good.joint_angles[:, names.index(f"right_{side}_{axis}")] * (1 if axis == "y" else -1)
     assert not _report(hopping, humanoid)["alternation"].ok
 
+    # Errors make a clip unusable; warnings stop it only when asked (train.py clip --strict).
+    severity = {name: check.severity for name, check in _report(good, humanoid).items()}
+    assert severity.pop("limits") == severity.pop("root_advances") == "error" and set(severity.values()) == {"warning"}
     path = tmp_path / "seam.json"
     motion.save_clip(seam, str(path))
+    assert motion.load_clip(str(path), humanoid).report.ok  # our own format: read as it is, the seam only warns
     with pytest.raises(motion.ClipError, match=f"{path}: validation failed: does not loop: 'neck_z'"):
+        motion.load_clip(str(path), humanoid, motion.ClipOptions(warnings_fatal=True))
+    motion.save_clip(over, str(path))
+    with pytest.raises(motion.ClipError, match=f"{path}: validation failed: angles within limits .* at 'right_knee_y', frame 10"):
         motion.load_clip(str(path), humanoid)
 
 
@@ -300,10 +307,10 @@ def test_summary_reports_what_the_cli_prints(humanoid):
 # --- DeepMimic ----------------------------------------------------------------------------------------
 
 
-def deepmimic_forward_kinematics(frames):
+def deepmimic_forward_kinematics(frames, character_file="humanoid3d.txt"):
     """World rotation (in our axes) and position of every DeepMimic joint, straight from the real
     character file's offsets and the motion file's quaternions (independent of motion.py)."""
-    with open(shared_data("humanoid3d.txt")) as f:
+    with open(shared_data(character_file)) as f:
         joints = json.load(f)["Skeleton"]["Joints"]
     count = len(frames)
     rotation, position = {}, {}
@@ -336,7 +343,7 @@ DEEPMIMIC_LINKS = {"root": "pelvis", "chest": "torso", "neck": "head", **{f"{s}_
 
 
 def test_deepmimic_walk_imports_with_alternating_stance(humanoid, device):
-    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid)
+    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid, options=motion.ClipOptions(blend_seams=False))
     checks = {c.name: c for c in clip.report.checks}
     assert checks["alternation"].ok and checks["stance:right_foot"].ok and checks["stance:left_foot"].ok
     assert checks["limits"].ok
@@ -347,9 +354,34 @@ def test_deepmimic_walk_imports_with_alternating_stance(humanoid, device):
     ratio = (0.431658 + 0.450163) / (0.421546 + 0.40987)
     assert clip.report.mean_root_speed_m_s == pytest.approx(0.978 * ratio, rel=0.02)
     assert abs(clip.report.mean_root_speed_m_s - 0.98) < 0.1
-    # The known seams (data README): the loop check flags the shoulders' jump at the wrap.
-    assert not checks["loops"].ok and "shoulder" in checks["loops"].message
+    # The known seams (data README): the loop check flags the shoulders' jump at the wrap, as a warning.
+    assert not checks["loops"].ok and "shoulder" in checks["loops"].message and clip.report.ok
     assert clip.num_frames == 38 and clip.fps == pytest.approx(30.0, rel=1e-3)
+
+
+def test_deepmimic_walk_seams_are_blended_over_three_frames(humanoid):
+    """The file's two seams (data README: frames 18 -> 19 and the wrap, shoulders jumping ~29 deg) are
+    found, reported as one warning, and spread over the frames next to them; frames away from them keep
+    the file's angles."""
+    raw = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid, options=motion.ClipOptions(blend_seams=False))
+    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid)
+    checks = {c.name: c for c in clip.report.checks}
+    assert checks["loops"].ok and clip.report.ok
+    assert [c.name for c in clip.report.warnings()] == ["seams"]
+    assert "frames 18 -> 19" in checks["seams"].message and "frames 37 -> 0" in checks["seams"].message
+    names = [n for joint in humanoid.joints for n in joint.dof_names]
+
+    def steps(c):
+        a = c.joint_angles
+        return np.abs(np.vstack([a[1:], a[:1]]) - a)  # step k: frame k -> k + 1, the last one the wrap
+
+    before, after = steps(raw), steps(clip)
+    for name in ("right_shoulder_z", "left_shoulder_z"):
+        k = names.index(name)
+        seam = before[[18, 37], k].max()
+        assert np.degrees(seam) > 25 and after[:, k].max() < seam / 3  # its excess shared by six steps, a quarter at most each
+    changed = np.flatnonzero(np.abs(clip.joint_angles - raw.joint_angles).max(axis=1) > 1e-12)
+    assert set(changed) <= {16, 17, 18, 19, 20, 21, 35, 36, 37, 0, 1, 2}
 
 
 def test_deepmimic_link_orientations_match_the_source_skeleton(humanoid):
@@ -358,7 +390,7 @@ def test_deepmimic_link_orientations_match_the_source_skeleton(humanoid):
     with open(shared_data("humanoid3d_walk.txt")) as f:
         frames = np.array(json.load(f)["Frames"])[:-1]
     rotation, position = deepmimic_forward_kinematics(frames)
-    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid)
+    clip = motion.load_deepmimic(shared_data("humanoid3d_walk.txt"), humanoid, options=motion.ClipOptions(blend_seams=False))
     assert not any("clamped" in note for note in clip.notes)
     poses = motion.playback(clip, humanoid)
     for dm, link in DEEPMIMIC_LINKS.items():
@@ -416,7 +448,7 @@ def test_bvh_import_points_every_bone_like_the_file(humanoid):
     """A T-pose file with rotation orders unlike ours: after import, each of our bones points where the
     file's bone points (rest poses aligned bone by bone), and feet keep the file's full orientation."""
     bvh, rotation, position = bvh_forward_kinematics(TPOSE_BVH)
-    clip = motion.load_bvh(TPOSE_BVH, humanoid, TPOSE_MAP)
+    clip = motion.load_bvh(TPOSE_BVH, humanoid, TPOSE_MAP, options=motion.ClipOptions(strict=False))  # a pose, no walk
     assert not any("clamped" in note for note in clip.notes)
     poses = motion.playback(clip, humanoid)
     link = {name: humanoid.joints[humanoid.joint_index(ours)].link for name, ours in TPOSE_MAP.items()}
@@ -436,7 +468,7 @@ def test_bvh_import_points_every_bone_like_the_file(humanoid):
 
 def test_bvh_to_ours_to_bvh_keeps_the_files_angles(humanoid, tmp_path):
     original = motion.read_bvh(TPOSE_BVH)
-    clip = motion.load_bvh(TPOSE_BVH, humanoid, TPOSE_MAP)
+    clip = motion.load_bvh(TPOSE_BVH, humanoid, TPOSE_MAP, options=motion.ClipOptions(strict=False))
     path = tmp_path / "again.bvh"
     motion.save_bvh(clip, humanoid, str(path), skeleton=original, joint_map=TPOSE_MAP)
     again = motion.read_bvh(str(path))

@@ -64,6 +64,9 @@ class Config:
     ppo: PPOConfig
     gail: GAILConfig
     train: TrainConfig
+    # The reference clip, any format train.py clip reads; "" = the character's bundled walk. A default, so
+    # that runs saved before the field existed still resume.
+    clip: str = ""
 
 
 def _is_section(kind) -> bool:

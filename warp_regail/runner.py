@@ -15,7 +15,7 @@ import warp as wp
 from .assets.reader import load_character
 from .config import Config, config_dict, save_config
 from .task.env import Env, EnvSettings
-from .assets.motion import bundled_clip_path, load_clip
+from .assets.motion import bundled_clip_path, load_any_clip, load_clip
 from .learn.checkpoint import load_checkpoint, save_checkpoint
 from .learn.gail import GAIL, total_reward
 from .learn.networks import ActorCritic
@@ -60,9 +60,23 @@ def source_commit() -> str | None:
     return result.stdout.strip() if result.returncode == 0 else None
 
 
+def training_clip(config: Config, character):
+    """The run's reference clip: config.clip in any format (imported, its seam blended; an unusable clip
+    is a one-line error), else the character's bundled walk."""
+    if config.clip:
+        return load_any_clip(config.clip, character)
+    path = bundled_clip_path(character)
+    if path is None:
+        from .errors import InputError
+
+        raise InputError(f"character {config.character} has no bundled clip: give one (train.py train --clip FILE, "
+                         "or clip=FILE)")
+    return load_clip(path, character)
+
+
 def make_env(config: Config, num_envs: int | None = None, seed: int | None = None, projectiles: int = 0) -> Env:
     character = load_character(config.character)
-    clip = load_clip(bundled_clip_path(character), character)
+    clip = training_clip(config, character)
     e, t = config.env, config.task
     settings = EnvSettings(num_envs=num_envs or e.num_envs, control_hz=e.control_hz, episode_seconds=e.episode_seconds,
                            fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,

@@ -10,7 +10,7 @@ import numpy as np
 from ..character import Character
 from ..rotations import quat_to_matrix, matrix_to_quat, matrix_from_euler, euler_from_matrix
 from ..kinematics import rest_pose
-from .clip import Clip, ClipError, _finish, joint_layout, write_atomically
+from .clip import Clip, ClipError, ClipOptions, _finish, joint_layout, write_atomically
 from .retarget import AXIS, Skeleton, _angles_from_world, _clamp, _fit_to_character, _mapping, _rest_alignment, _world_from_angles, change_of_basis
 
 
@@ -167,15 +167,22 @@ def _bvh_skeleton(bvh: Bvh, axes: np.ndarray, units_m: float) -> Skeleton:
 
 
 def load_bvh(path: str, character: Character, joint_map: dict | None = None, units_m: float = 0.01,
-             up: str = "y", forward: str = "z", fit: bool = False, loop: bool = False, strict: bool = False) -> Clip:
+             up: str = "y", forward: str = "z", fit: bool = False, loop: bool = False,
+             options: ClipOptions | None = None) -> Clip:
     """A BVH file onto `character`. joint_map: BVH joint name -> our joint name (None: equal names);
     the BVH root drives our root. units_m: metres per file unit (0.01 for centimetres); up/forward:
     the file's up axis and the axis its character faces at rest. Each joint's rotation channels are
     composed in their listed order (degrees), rest poses are aligned bone by bone, angles clamped into
-    our limits (noted). fit: scale the root trajectory to our leg length and put the lowest foot point
-    on the ground. loop: treat the frames as an open loop (the last frame is followed by the first)."""
+    our limits (noted). fit: scale the root trajectory to our leg length and ground it (options.ground).
+    loop: treat the frames as an open loop (the last frame is followed by the first)."""
+    options = options or ClipOptions()
+    if not units_m > 0:
+        raise ClipError(f"{path}: units must be positive metres per file unit, got {units_m}")
     bvh = read_bvh(path)
-    axes = change_of_basis(up, forward)
+    try:
+        axes = change_of_basis(up, forward)
+    except ValueError as error:
+        raise ClipError(f"{path}: {error}") from None
     skeleton = _bvh_skeleton(bvh, axes, units_m)
     mapping = _mapping(character, skeleton, joint_map, path)
     align = _rest_alignment(character, skeleton, mapping)
@@ -204,8 +211,8 @@ def load_bvh(path: str, character: Character, joint_map: dict | None = None, uni
         clip.notes.append("position channels of non-root joints are ignored")
     _clamp(clip, character)
     if fit:
-        _fit_to_character(clip, character, skeleton, mapping)
-    return _finish(clip, character, path, strict)
+        _fit_to_character(clip, character, skeleton, mapping, options.ground)
+    return _finish(clip, character, path, options)
 
 
 def character_bvh(character: Character, units_m: float = 0.01, up: str = "y", forward: str = "z") -> Bvh:

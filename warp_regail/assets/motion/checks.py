@@ -1,4 +1,7 @@
-"""Clip validation: limits, loop seam, root advance, stance and alternation of the feet."""
+"""Clip validation: limits, loop seam, root advance, stance and alternation of the feet. Errors make a
+clip unusable (angles outside the limits, no root advance for a locomotion clip); warnings say what may
+train worse (a loop seam, weak stance, feet out of step) and stop a clip only when asked (`--strict`).
+Seams of imported clips (a loop's wrap, a mirrored half) are blended over a few frames (`blend_seams`)."""
 
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ import numpy as np
 
 from ..character import Character
 from ..kinematics import evaluate
-from ..rotations import quat_to_matrix, quat_multiply, quat_conjugate, quat_log
+from ..rotations import quat_from_axis_angle, quat_to_matrix, quat_multiply, quat_conjugate, quat_log
 from ..kinematics import rest_pose
 
 if TYPE_CHECKING:  # clip.py imports this module
@@ -21,12 +24,24 @@ if TYPE_CHECKING:  # clip.py imports this module
 LIMIT_TOLERANCE_RAD = 1e-6
 STANCE_HEIGHT_M = 0.02  # a foot's lowest point this close to z = 0 may be in stance
 STANCE_SPEED_M_S = 0.1  # ... and its material point there moves slower than this
+# Both grow with the clip: jogs and runs plant feet less cleanly, and finite differences at a low frame
+# rate blur a foot's speed; the thresholds scale by root speed / STANCE_REFERENCE_SPEED_M_S and, for the
+# speed, by STANCE_REFERENCE_FPS / fps, each factor at least 1 (walks at 30 fps or more keep 2 cm and 0.1 m/s).
+STANCE_REFERENCE_SPEED_M_S = 1.5
+STANCE_REFERENCE_FPS = 30.0
 MIN_STANCE_FRACTION = 0.1  # each foot needs one contiguous stance phase this long (fraction of the clip)
 MIN_ROOT_SPEED_M_S = 0.1
 LOOP_STEP_FACTOR = 1.5  # the wrap step may be this many times the 95th-percentile ordinary step ...
 LOOP_ANGLE_SLACK_RAD = math.radians(0.5)  # ... plus this (joints that barely move)
 LOOP_POSITION_SLACK_M = 0.005
 MIN_BEAT_SPACING = 0.1  # a 4-beat walk puts touchdowns at least this far apart (fraction of the cycle)
+SEAM_STEP_FACTOR = 3.0  # inside a clip a seam jumps this many times an angle's 95th-percentile step (fast moves
+# such as a heel strike stay below it) and at least SEAM_MIN_RAD (a joint that starts moving after resting
+# is no seam); at a loop's wrap the loop check's LOOP_STEP_FACTOR applies
+SEAM_MIN_RAD = math.radians(5.0)
+SEAM_BLEND_FRAMES = 3  # a seam's excess jump is spread over this many steps on each side of it
+SEAM_BLEND_MAX_RAD = math.radians(45.0)  # larger seams are not blended: the clip is not a loop
+ERRORS = ("limits", "root_advances")  # checks that make a clip unusable; every other check warns
 
 
 # ---------------------------------------------------------------------------------------------
@@ -42,6 +57,10 @@ class Check:
     def __post_init__(self):
         self.ok = bool(self.ok)  # numpy booleans do not print as JSON
 
+    @property
+    def severity(self) -> str:
+        return "error" if self.name in ERRORS else "warning"
+
 
 @dataclass
 class ValidationReport:
@@ -54,10 +73,17 @@ class ValidationReport:
 
     @property
     def ok(self) -> bool:
-        return all(check.ok for check in self.checks)
+        """Usable: no failed error check (warnings allowed)."""
+        return not self.errors()
 
     def failures(self) -> list:
         return [check for check in self.checks if not check.ok]
+
+    def errors(self) -> list:
+        return [check for check in self.failures() if check.severity == "error"]
+
+    def warnings(self) -> list:
+        return [check for check in self.failures() if check.severity == "warning"]
 
 
 def foot_contact_points(character: Character, poses: dict) -> tuple:
@@ -124,9 +150,17 @@ def _foot_labels(character: Character) -> list:
     return labels
 
 
-def validate(clip: Clip, character: Character) -> ValidationReport:
+def stance_thresholds(speed_m_s: float, fps: float) -> tuple:
+    """(height m, speed m/s) below which a foot may be in stance, for a clip of this root speed and rate."""
+    scale = max(1.0, speed_m_s / STANCE_REFERENCE_SPEED_M_S)
+    return STANCE_HEIGHT_M * scale, STANCE_SPEED_M_S * scale * max(1.0, STANCE_REFERENCE_FPS / fps)
+
+
+def validate(clip: Clip, character: Character, stance_height_m: float | None = None,
+             stance_speed_m_s: float | None = None) -> ValidationReport:
     """Check a clip against its character: limits, loop closure, root advance, stance phases per foot
-    and their alternation (characters/README.md, "Clip format")."""
+    and their alternation (characters/README.md, "Clip format"). Stance thresholds: the given ones, else
+    `stance_thresholds` of the clip."""
     checks = []
     n = clip.num_frames
 
@@ -147,22 +181,25 @@ def validate(clip: Clip, character: Character) -> ValidationReport:
     checks.append(Check("root_advances", speed >= MIN_ROOT_SPEED_M_S,
                         f"root advances at {speed:.3f} m/s (needs >= {MIN_ROOT_SPEED_M_S})"))
 
+    height_limit, speed_limit = stance_thresholds(speed, clip.fps)
+    height_limit = stance_height_m if stance_height_m is not None else height_limit
+    speed_limit = stance_speed_m_s if stance_speed_m_s is not None else speed_limit
     poses = evaluate(character, clip.q(), clip.qd())
     heights, _, velocities = foot_contact_points(character, poses)
     speeds = np.linalg.norm(velocities, axis=2)
     names = [character.links[link].name for link in character.feet]
     fractions, phases = {}, []
     for f, name in enumerate(names):
-        stance = (np.abs(heights[:, f]) <= STANCE_HEIGHT_M) & (speeds[:, f] <= STANCE_SPEED_M_S)
+        stance = (np.abs(heights[:, f]) <= height_limit) & (speeds[:, f] <= speed_limit)
         fractions[name] = float(stance.mean())
         runs = _runs(stance, clip.loop)
         long_runs = [run for run in runs if run[1] >= max(2, MIN_STANCE_FRACTION * n)]
         phases += [(start, f) for start, _ in long_runs]
         lowest = float(heights[:, f].min())
-        checks.append(Check(f"stance:{name}", bool(long_runs) and lowest >= -STANCE_HEIGHT_M,
+        checks.append(Check(f"stance:{name}", bool(long_runs) and lowest >= -height_limit,
                             f"foot '{name}': longest stance phase {max([r[1] for r in runs] + [0])} of {n} frames "
-                            f"(needs >= {max(2, MIN_STANCE_FRACTION * n):.0f}) within {STANCE_HEIGHT_M} m of the "
-                            f"ground and below {STANCE_SPEED_M_S} m/s (lowest point {lowest:+.3f} m)"))
+                            f"(needs >= {max(2, MIN_STANCE_FRACTION * n):.0f}) within {height_limit:.3g} m of the "
+                            f"ground and below {speed_limit:.3g} m/s (lowest point {lowest:+.3f} m)"))
     phases.sort()
     order = [names[f] for _, f in phases]
     if len(names) in (2, 4):
@@ -200,6 +237,64 @@ def _loop_check(clip: Clip, dof_names: list) -> Check:
     return Check("loops", not problems, message if not problems else "does not loop: " + ", ".join(problems))
 
 
+def _rotation_vector_quat(vector: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(vector))
+    return quat_from_axis_angle(vector, angle) if angle > 1e-12 else np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def blend_seams(clip: Clip, character: Character, frames: int = SEAM_BLEND_FRAMES) -> list:
+    """Spread each seam of `clip` (in place) over `frames` steps on each side of it. A seam is a step
+    where some angle jumps more than SEAM_STEP_FACTOR × the 95th percentile of that angle's other steps
+    + LOOP_ANGLE_SLACK_RAD, and more than SEAM_MIN_RAD (at a loop's wrap: what the loop check flags, with
+    its LOOP_STEP_FACTOR), as where a clip was cut or mirrored. For those angles, the root position and the root orientation, the step's excess over
+    the mean of its neighbouring steps is shared out with raised-cosine weights, half before the seam,
+    half after it. Returns one description per blended seam; a seam jumping more than SEAM_BLEND_MAX_RAD
+    is left as it is (not a seam but a cut between different motions)."""
+    count = clip.num_frames
+    if count < 2 * frames + 2:
+        return []
+    dof_names = [name for joint in character.joints for name in joint.dof_names]
+    weights = 0.5 * (1.0 + np.cos(np.pi * np.arange(frames) / frames))  # 1 at the seam, towards 0 away from it
+    blended = []
+    for step in range(count if clip.loop else count - 1):
+        q = clip.q()
+        after = np.roll(q, -1, axis=0)
+        after[-1, :3] += clip.loop_offset
+        angle_steps, position_steps = after[:, 7:] - q[:, 7:], after[:, :3] - q[:, :3]
+        turns = quat_log(quat_multiply(after[:, 3:7], quat_conjugate(q[:, 3:7])))  # world-frame turn per step
+        steps = np.arange(count if clip.loop else count - 1)
+        others = np.delete(np.abs(angle_steps[steps]), step, axis=0)
+        wrap = clip.loop and step == count - 1
+        factor = LOOP_STEP_FACTOR if wrap else SEAM_STEP_FACTOR
+        flagged = np.abs(angle_steps[step]) > factor * np.percentile(others, 95, axis=0) + LOOP_ANGLE_SLACK_RAD
+        if not wrap:
+            flagged &= np.abs(angle_steps[step]) > SEAM_MIN_RAD
+        if not flagged.any():
+            continue
+        neighbours = [i for i in (step - 1, step + 1) if clip.loop or 0 <= i < count - 1]
+
+        def excess(values):
+            return values[step] - np.mean([values[i % count] for i in neighbours], axis=0)
+
+        angle_excess = np.where(flagged, excess(angle_steps), 0.0)
+        position_excess, turn_excess = excess(position_steps), excess(turns)
+        if max(np.abs(angle_excess).max(), np.linalg.norm(turn_excess)) > SEAM_BLEND_MAX_RAD:
+            continue
+        for sign, indices in ((0.5, step - np.arange(frames)), (-0.5, step + 1 + np.arange(frames))):
+            for weight, i in zip(weights, indices):
+                if not clip.loop and not 0 <= i < count:
+                    continue
+                i %= count
+                clip.joint_angles[i] += sign * weight * angle_excess
+                clip.root_pos[i] += sign * weight * position_excess
+                clip.root_quat[i] = quat_multiply(_rotation_vector_quat(sign * weight * turn_excess), clip.root_quat[i])
+        moved = [f"'{dof_names[k]}' {math.degrees(abs(angle_excess[k])):.1f} deg" for k in np.argsort(-np.abs(angle_excess))
+                 if flagged[k]][:3]
+        blended.append(f"frames {step} -> {(step + 1) % count}: {', '.join(moved)}{', …' if flagged.sum() > 3 else ''}, root "
+                       f"{math.degrees(np.linalg.norm(turn_excess)):.1f} deg, {1000 * np.linalg.norm(position_excess):.0f} mm")
+    return blended
+
+
 def _alternation_check(phases: list, labels: list, frames: int, cyclic: bool) -> Check:
     """Two feet: stance phases alternate left/right. Four feet: a 4-beat walk, one stance phase per
     foot, hind and fore touchdowns interleaved, each pair alternating sides. Either way successive
@@ -228,7 +323,8 @@ def _alternation_check(phases: list, labels: list, frames: int, cyclic: bool) ->
 
 def summary(clip: Clip, character: Character) -> dict:
     """What `train.py clip` prints: frames, fps, duration, mean root speed, stance fraction per foot,
-    worst joint-limit violation, and the validation verdicts."""
+    worst joint-limit violation, the validation verdicts (each check with its severity), the failed
+    errors and warnings, and the importer's notes."""
     report = clip.report or validate(clip, character)
     return {
         "character": character.name,
@@ -242,6 +338,8 @@ def summary(clip: Clip, character: Character) -> dict:
         "worst_limit_violation_rad": report.worst_limit_violation_rad,
         "worst_limit_dof": report.worst_limit_dof,
         "valid": report.ok,
-        "checks": {check.name: {"ok": check.ok, "message": check.message} for check in report.checks},
+        "errors": [check.message for check in report.errors()],
+        "warnings": [check.message for check in report.warnings()],
+        "checks": {check.name: {"ok": check.ok, "severity": check.severity, "message": check.message} for check in report.checks},
         "notes": list(clip.notes),
     }

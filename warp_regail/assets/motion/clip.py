@@ -21,15 +21,39 @@ from ..character import CHARACTER_DIR, Character
 from ...errors import InputError
 from ..kinematics import evaluate
 from ..rotations import quat_to_matrix, quat_multiply, quat_conjugate, quat_log, slerp
-from .checks import ValidationReport, validate
+from .checks import SEAM_BLEND_FRAMES, Check, ValidationReport, blend_seams, validate
 
 
 FORMAT = "warp-regail-clip"
 VERSION = 1
+GROUND = ("lowest", "feet", "none")
 
 
 class ClipError(InputError):
     """A clip file is malformed, does not fit its character, or fails validation."""
+
+
+@dataclass
+class ClipOptions:
+    """How a clip is read and checked (the `train.py clip` flags)."""
+
+    strict: bool = True  # raise ClipError when an error check fails (unusable clip)
+    warnings_fatal: bool = False  # ... or any check (train.py clip --strict)
+    blend_seams: bool = True  # importers: blend a clip's seams (checks.blend_seams); our own format is never changed
+    stance_height_m: float | None = None  # stance thresholds; None: scaled with the clip (checks.stance_thresholds)
+    stance_speed_m_s: float | None = None
+    # Importers that fit the clip to the character: z = 0 at the clip's lowest foot point ("lowest"), at the
+    # lower foot in every frame ("feet": a foot-height correction for walks whose mocap feet hover or dig
+    # in), or the file's heights ("none").
+    ground: str = "lowest"
+
+    def __post_init__(self):
+        if self.ground not in GROUND:
+            raise ClipError(f"ground must be one of {', '.join(GROUND)}, got {self.ground!r}")
+        for name in ("stance_height_m", "stance_speed_m_s"):
+            value = getattr(self, name)
+            if value is not None and not value > 0:
+                raise ClipError(f"{name} must be positive, got {value}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -146,9 +170,12 @@ def playback(clip: Clip, character: Character) -> dict:
 # Our JSON format
 
 
-def bundled_clip_path(character: Character) -> str:
-    """The walk cycle shipped with a bundled character: characters/<name>_walk.json."""
-    return os.path.join(CHARACTER_DIR, f"{character.name}_walk.json")
+def bundled_clip_path(character: Character) -> str | None:
+    """The walk cycle shipped with a bundled character (characters/<name>_walk.json); None for a
+    character file of one's own, whatever its model name."""
+    path = os.path.join(CHARACTER_DIR, f"{character.name}_walk.json")
+    ours = os.path.abspath(os.path.join(CHARACTER_DIR, f"{character.name}.xml")) == os.path.abspath(character.path)
+    return path if ours and os.path.exists(path) else None
 
 
 def joint_layout(character: Character) -> list:
@@ -224,9 +251,9 @@ def _matrix(value, path: str, key: str, frames: int | None, width: int) -> np.nd
     return array
 
 
-def load_clip(path: str, character: Character, strict: bool = True) -> Clip:
-    """Read a clip in our format onto `character` and validate it (clip.report). With `strict`, a
-    failed validation raises ClipError naming the file and the failed checks."""
+def load_clip(path: str, character: Character, options: ClipOptions | None = None) -> Clip:
+    """Read a clip in our format onto `character` and validate it (clip.report); `options` (default
+    ClipOptions()) says which failed checks raise ClipError, naming the file and the checks."""
     try:
         with open(path) as f:
             data = json.load(f)
@@ -277,11 +304,20 @@ def load_clip(path: str, character: Character, strict: bool = True) -> Clip:
         angles[:, joint.dof_start: joint.dof_start + joint.num_dofs] = block
     clip = Clip(str(data.get("character", character.name)), joint_layout(character), float(fps), loop, root_pos,
                 root_quat, angles, loop_offset, str(data.get("source", "")))
-    return _finish(clip, character, path, strict)
+    return _finish(clip, character, path, options or ClipOptions(), imported=False)
 
 
-def _finish(clip: Clip, character: Character, path: str, strict: bool) -> Clip:
-    clip.report = validate(clip, character)
-    if strict and not clip.report.ok:
-        raise ClipError(f"{path}: validation failed: " + "; ".join(c.message for c in clip.report.failures()))
+def _finish(clip: Clip, character: Character, path: str, options: ClipOptions, imported: bool = True) -> Clip:
+    """Blend an imported loop's seam (noted, and kept as a warning: the file's own loop jumps), validate,
+    and raise as `options` say."""
+    seams = blend_seams(clip, character) if imported and options.blend_seams else []
+    if seams:
+        clip.notes.append(f"blended {len(seams)} seams over {SEAM_BLEND_FRAMES} frames on each side: " + "; ".join(seams))
+    clip.report = validate(clip, character, options.stance_height_m, options.stance_speed_m_s)
+    if seams:
+        clip.report.checks.append(Check("seams", False, f"the file jumps at {len(seams)} seams ({'; '.join(seams)}): "
+                                                        f"blended over {SEAM_BLEND_FRAMES} frames on each side"))
+    fatal = clip.report.failures() if options.warnings_fatal else clip.report.errors()
+    if options.strict and fatal:
+        raise ClipError(f"{path}: validation failed: " + "; ".join(c.message for c in fatal))
     return clip

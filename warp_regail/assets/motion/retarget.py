@@ -59,11 +59,15 @@ class Skeleton:
         return self.names.index(name)
 
 
-def _mapping(character: Character, skeleton: Skeleton, joint_map: dict | None, where: str) -> dict:
+def _mapping(character: Character, skeleton: Skeleton, joint_map: dict | None, where: str,
+             default: dict | None = None) -> dict:
     """Our link index -> foreign joint index, for links whose joint is mapped (plus the root -> 0).
-    joint_map: foreign joint name -> our joint name; None matches equal names."""
+    joint_map: foreign joint name -> our joint name; None: `default` (an importer's built-in map), of
+    which the entries naming joints the character lacks are left out, else equal names."""
+    ours = {joint.name for joint in character.joints}
     if joint_map is None:
-        joint_map = {name: name for name in skeleton.names[1:] if any(j.name == name for j in character.joints)}
+        default = default if default is not None else {name: name for name in skeleton.names[1:]}
+        joint_map = {theirs: name for theirs, name in default.items() if name in ours and theirs in skeleton.names}
     mapping = {0: 0}
     for foreign, ours in joint_map.items():
         if foreign not in skeleton.names:
@@ -156,11 +160,15 @@ def _clamp(clip: Clip, character: Character):
     clip.joint_angles = clamped
 
 
-def _fit_to_character(clip: Clip, character: Character, skeleton: Skeleton, mapping: dict):
+def _fit_to_character(clip: Clip, character: Character, skeleton: Skeleton, mapping: dict, ground: str = "lowest"):
     """Scale the root trajectory by our leg length over the foreign one (root to the mean of the foot
-    joints, vertically, at rest), then shift it vertically so the lowest foot point of the whole clip
-    touches z = 0."""
+    joints, vertically, at rest), then shift it vertically as `ground` says (ClipOptions.ground): the
+    lowest foot point of the whole clip on z = 0, the lower foot's lowest point on z = 0 in every frame
+    (a foot-height correction for walks, where a foot stands in every frame), or no shift."""
     _, centre = rest_pose(character)
+    if not character.feet:
+        raise ClipError(f"{clip.source}: character {character.path} names no feet (a regail_feet custom field), which "
+                        "fitting a clip needs: `train.py convert` the character first")
     feet = [link for link in character.feet if link in mapping]
     if not feet:
         raise ClipError(f"{clip.source}: fitting needs the feet's joints mapped (character feet: "
@@ -170,7 +178,14 @@ def _fit_to_character(clip: Clip, character: Character, skeleton: Skeleton, mapp
     scale = ours / theirs
     clip.root_pos = clip.root_pos * scale
     clip.loop_offset = clip.loop_offset * scale
-    heights, _, _ = foot_contact_points(character, evaluate(character, clip.q()))
-    clip.root_pos[:, 2] -= heights.min()
-    clip.notes.append(f"root trajectory scaled by the leg-length ratio {scale:.4f} ({ours:.3f} m / {theirs:.3f} m), "
-                      f"then moved up by {-heights.min():+.4f} m to put the lowest foot point on z = 0")
+    note = f"root trajectory scaled by the leg-length ratio {scale:.4f} ({ours:.3f} m / {theirs:.3f} m)"
+    if ground != "none":
+        heights, _, _ = foot_contact_points(character, evaluate(character, clip.q()))
+        level = heights.min() if ground == "lowest" else heights.min(axis=1)
+        clip.root_pos[:, 2] -= level
+        if ground == "lowest":
+            note += f", then moved up by {-level:+.4f} m to put the lowest foot point on z = 0"
+        else:
+            note += (f", then moved per frame ({-level.max():+.4f} to {-level.min():+.4f} m) to put the lower foot on z = 0 "
+                     "in every frame")
+    clip.notes.append(note)
