@@ -122,11 +122,9 @@ def command_train(args) -> dict:
             raise _input_error(f"{run_dir}: nothing to resume (config.yaml and {CHECKPOINT} are needed)")
         config = load_config(path, args.overrides)
     else:
-        from warp_regail.assets.reader import character_path
-
         overrides = list(args.overrides) + [f"device={args.device}"]
         preset = args.character
-        if character_path(args.character) == args.character:  # a file of one's own: the humanoid recipe with it
+        if args.character.endswith(".xml") or os.path.sep in args.character:  # a file of one's own: the humanoid recipe
             preset = "humanoid"
             overrides.append(f"character={args.character}")
         if args.clip is not None:
@@ -237,8 +235,12 @@ def print_report(report: dict, as_json: bool):
         print(json.dumps(report, default=_json_default))
         return
     for key, value in report.items():
-        if isinstance(value, dict) and not value:
+        if isinstance(value, (dict, list)) and not value:
             print(f"{key:>26}: none")
+        elif isinstance(value, list) and all(isinstance(v, str) for v in value):  # changes, warnings, notes: one a line
+            print(f"{key:>26}:")
+            for text in value:
+                print(f"{'':>28}{text}")
         elif isinstance(value, dict) and all(isinstance(v, str) for v in value.values()):  # reasons: one a line
             print(f"{key:>26}:")
             for name, text in value.items():

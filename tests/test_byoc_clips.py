@@ -268,3 +268,14 @@ def test_deepmimic_walk_trains_with_the_command_our_clip_trains_with(tmp_path):
     assert reports[0]["iterations"] == reports[1]["iterations"] == 2
     saved = open(tmp_path / "deepmimic" / "config.yaml").read()
     assert f"clip: {WALK}" in saved
+
+
+def test_first_training_run_on_a_converted_public_humanoid(tmp_path):
+    """The README's walkthrough ends here: AMP's humanoid converted, DeepMimic's walk on it, one iteration."""
+    convert(public("amp_humanoid.xml"), str(tmp_path / "amp_ours.xml"), springs_as_servos=True, device="cpu")
+    result = train("train", "--character", str(tmp_path / "amp_ours.xml"), "--clip", WALK, "--run-dir", str(tmp_path / "run"),
+                   "--max-samples", "32", "--no-usd", "--json", *SMALL)
+    assert result.returncode == 0, result.stderr
+    assert last_json(result)["iterations"] == 1
+    saved = open(tmp_path / "run" / "config.yaml").read()
+    assert f"character: {tmp_path / 'amp_ours.xml'}" in saved and f"clip: {WALK}" in saved

@@ -1,5 +1,5 @@
 <!-- Written for the tests: one MJCF with each feature of the "bring your own character" subset
-     (docs/bring-your-own-character.md): euler with compiler eulerseq, xyaxes, axisangle and zaxis on
+     (README, "Bring your own character"): euler with compiler eulerseq, xyaxes, axisangle and zaxis on
      bodies and geoms, <include>, <frame>, <contact><exclude>, cylinder and ellipsoid geoms, a hinge
      without range, joint damping and springs (stiffness to springref), bodies of 1, 2 and 3 hinges,
      hinges off the body origin and two hinges of one body at different pivots (the ankle), a joint-less
