@@ -4,7 +4,6 @@ the DeepMimic walk training with the command our own clip trains with."""
 
 import json
 import os
-import pickle
 
 import mujoco
 import numpy as np

@@ -3,7 +3,6 @@ docstring), rejecting anything else with the file, line and element named."""
 
 from __future__ import annotations
 
-import math
 import os
 
 import numpy as np

@@ -242,39 +242,58 @@ def _rotation_vector_quat(vector: np.ndarray) -> np.ndarray:
     return quat_from_axis_angle(vector, angle) if angle > 1e-12 else np.array([1.0, 0.0, 0.0, 0.0])
 
 
+def _steps(clip: Clip) -> tuple:
+    """Per step k (frame k -> k + 1; a loop's last step wraps onto frame 0 of the next cycle): the angle
+    steps (K, D), root position steps (K, 3) and world-frame root turns (K, 3)."""
+    q = clip.q()
+    after = np.roll(q, -1, axis=0)
+    after[-1, :3] += clip.loop_offset
+    count = len(q) if clip.loop else len(q) - 1
+    turns = quat_log(quat_multiply(after[:, 3:7], quat_conjugate(q[:, 3:7])))
+    return (after[:, 7:] - q[:, 7:])[:count], (after[:, :3] - q[:, :3])[:count], turns[:count]
+
+
+def _seam_angles(clip: Clip, angle_steps: np.ndarray) -> np.ndarray:
+    """(K, D) which angles jump at which step: more than SEAM_STEP_FACTOR × the 95th percentile of that
+    angle's other steps + LOOP_ANGLE_SLACK_RAD and more than SEAM_MIN_RAD; at a loop's wrap what the loop
+    check flags (LOOP_STEP_FACTOR, no minimum)."""
+    size = np.abs(angle_steps)
+    count = len(size)
+    ranks = np.argsort(np.argsort(size, axis=0), axis=0)  # each step's rank among its angle's steps
+    ordered = np.sort(size, axis=0)
+    position = 0.95 * (count - 2)  # numpy's linear percentile over the count - 1 other steps
+    low = int(np.floor(position))
+    pick = lambda k: np.where(ranks <= k, ordered[min(k + 1, count - 1)], ordered[k])  # k-th of the others
+    others = pick(low) + (position - low) * (pick(min(low + 1, count - 2)) - pick(low))
+    factor = np.full((count, 1), SEAM_STEP_FACTOR)
+    minimum = np.full((count, 1), SEAM_MIN_RAD)
+    if clip.loop:
+        factor[-1], minimum[-1] = LOOP_STEP_FACTOR, 0.0
+    return (size > factor * others + LOOP_ANGLE_SLACK_RAD) & (size > minimum)
+
+
 def blend_seams(clip: Clip, character: Character, frames: int = SEAM_BLEND_FRAMES) -> list:
     """Spread each seam of `clip` (in place) over `frames` steps on each side of it. A seam is a step
-    where some angle jumps more than SEAM_STEP_FACTOR × the 95th percentile of that angle's other steps
-    + LOOP_ANGLE_SLACK_RAD, and more than SEAM_MIN_RAD (at a loop's wrap: what the loop check flags, with
-    its LOOP_STEP_FACTOR), as where a clip was cut or mirrored. For those angles, the root position and the root orientation, the step's excess over
-    the mean of its neighbouring steps is shared out with raised-cosine weights, half before the seam,
-    half after it. Returns one description per blended seam; a seam jumping more than SEAM_BLEND_MAX_RAD
-    is left as it is (not a seam but a cut between different motions)."""
+    where some angle jumps (`_seam_angles`), as where a clip was cut or mirrored. For those angles, the
+    root position and the root orientation, the step's excess over the mean of its neighbouring steps is
+    shared out with raised-cosine weights, half before the seam, half after it. Returns one description
+    per blended seam; a seam jumping more than SEAM_BLEND_MAX_RAD is left as it is (not a seam but a cut
+    between different motions)."""
     count = clip.num_frames
     if count < 2 * frames + 2:
         return []
     dof_names = [name for joint in character.joints for name in joint.dof_names]
     weights = 0.5 * (1.0 + np.cos(np.pi * np.arange(frames) / frames))  # 1 at the seam, towards 0 away from it
     blended = []
-    for step in range(count if clip.loop else count - 1):
-        q = clip.q()
-        after = np.roll(q, -1, axis=0)
-        after[-1, :3] += clip.loop_offset
-        angle_steps, position_steps = after[:, 7:] - q[:, 7:], after[:, :3] - q[:, :3]
-        turns = quat_log(quat_multiply(after[:, 3:7], quat_conjugate(q[:, 3:7])))  # world-frame turn per step
-        steps = np.arange(count if clip.loop else count - 1)
-        others = np.delete(np.abs(angle_steps[steps]), step, axis=0)
-        wrap = clip.loop and step == count - 1
-        factor = LOOP_STEP_FACTOR if wrap else SEAM_STEP_FACTOR
-        flagged = np.abs(angle_steps[step]) > factor * np.percentile(others, 95, axis=0) + LOOP_ANGLE_SLACK_RAD
-        if not wrap:
-            flagged &= np.abs(angle_steps[step]) > SEAM_MIN_RAD
+    for step in np.flatnonzero(_seam_angles(clip, _steps(clip)[0]).any(axis=1)):
+        angle_steps, position_steps, turns = _steps(clip)  # as earlier blends left them
+        flagged = _seam_angles(clip, angle_steps)[step]
         if not flagged.any():
             continue
-        neighbours = [i for i in (step - 1, step + 1) if clip.loop or 0 <= i < count - 1]
+        neighbours = [i for i in (step - 1, step + 1) if clip.loop or 0 <= i < len(angle_steps)]
 
         def excess(values):
-            return values[step] - np.mean([values[i % count] for i in neighbours], axis=0)
+            return values[step] - np.mean([values[i % len(values)] for i in neighbours], axis=0)
 
         angle_excess = np.where(flagged, excess(angle_steps), 0.0)
         position_excess, turn_excess = excess(position_steps), excess(turns)
