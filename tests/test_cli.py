@@ -29,7 +29,8 @@ def test_clip_command_imports_deepmimic_and_reports_a_character_file():
     result = train("clip", "--character", "humanoid", "--clip", shared_data("humanoid3d_walk.txt"), "--json")
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["format"] == "deepmimic" and report["touchdown_order"] == ["right_foot", "left_foot"]
-    assert report["valid"] is False and result.returncode == 1  # the clip's known seams fail the loop check
+    assert report["valid"] and result.returncode == 0  # the clip's known seams are blended, with a warning
+    assert [name for name, check in report["checks"].items() if not check["ok"]] == ["seams"]
     result = train("clip", "--character", os.path.join(DATA, "thirdparty_humanoid.xml"), "--json")
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert result.returncode == 0 and report["links"] == 9 and report["dofs"] == 17
@@ -64,9 +65,11 @@ def test_export_writes_the_clip_as_usd(tmp_path):
 
 def test_validate_agrees_with_mujoco_on_a_third_party_file():
     result = train("validate", "--character", os.path.join(DATA, "thirdparty_humanoid.xml"), "--states", "2", "--json")
-    assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["passed"] and report["errors"]["mass_matrix"] <= 1e-5 and report["stability"]["finite"]
+    assert report["errors"]["mass_matrix"] <= 1e-5 and report["stability"]["finite"] and report["settle"]["passed"]
+    # MuJoCo agrees, but the file's right arm, turned 10 deg inward, rests in the right thigh: validate says so.
+    assert result.returncode == 1 and set(report["failed"]) == {"rest_overlap"}
+    assert "right_hand-right_thigh" in report["failed"]["rest_overlap"]
     result = train("validate", "--character", "humanoid", "--states", "0")
     assert result.returncode == 1 and "--states" in result.stderr and "Traceback" not in result.stderr
     result = train("bench", "physics", "--envs", "0")
