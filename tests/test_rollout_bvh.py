@@ -41,7 +41,7 @@ def test_rollout_bvh_replays_the_rollouts_link_poses(played):
         cache = UsdGeom.XformCache(f)
         for i, link in enumerate(character.links):
             world = np.array(cache.GetLocalToWorldTransform(stage.GetPrimAtPath(f"/World/Characters/c0/c0_{link.name}"))).T
-            anchor = character.joints[link.joint].anchor if link.joint >= 0 else np.zeros(3)
+            anchor = character.joints[link.joint].anchors[0] if link.joint >= 0 else np.zeros(3)
             assert np.abs(position[i][f] - (world[:3, 3] + world[:3, :3] @ anchor)).max() <= 1e-4, (f, link.name)
             assert np.abs(rotation[i][f] @ rest[i] - world[:3, :3]).max() <= 1e-4, (f, link.name)
 
