@@ -87,3 +87,24 @@ def test_stress_reports_finite_envs_within_joint_limits():
     assert report["worst_projectile_penetration_m"] > 0.0  # the cubes reached the character or the ground
     result = train("stress", "--character", "quadruped", "--steps", "0")
     assert result.returncode == 1 and "--steps" in result.stderr
+
+
+def test_output_files_take_the_process_umask(tmp_path):
+    import torch
+
+    from warp_regail import load_character
+    from warp_regail.assets import motion
+    from warp_regail.learn.checkpoint import save_checkpoint
+
+    character = load_character("humanoid")
+    previous = os.umask(0o022)
+    try:
+        save_checkpoint(str(tmp_path / "checkpoint.pt"), {"layer": torch.nn.Linear(2, 2)}, {})
+        motion.save_clip(motion.load_clip(motion.bundled_clip_path(character), character), str(tmp_path / "clip.json"))
+    finally:
+        os.umask(previous)
+    result = subprocess.run(["sh", "-c", f"umask 027 && exec {sys.executable} train.py export --character humanoid "
+                             f"--out {tmp_path / 'walk.usda'}"], capture_output=True, text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    modes = {path.name: path.stat().st_mode & 0o777 for path in tmp_path.iterdir()}
+    assert modes == {"checkpoint.pt": 0o644, "clip.json": 0o644, "walk.usda": 0o640}  # no leftover temporary files either

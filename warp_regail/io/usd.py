@@ -36,7 +36,7 @@ target directory that is renamed over `path` only once complete.
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 
 import numpy as np
 import warp as wp
@@ -277,8 +277,8 @@ def _write_atomically(path: str, author) -> str:
         raise PermissionError(f"cannot write {path}: directory {directory} is not writable")
     layer = Sdf.Layer.CreateAnonymous(extension)
     author(layer)
-    handle, temporary = tempfile.mkstemp(suffix=extension, prefix="." + os.path.basename(stem) + ".", dir=directory)
-    os.close(handle)
+    # USD creates the file itself (with the process umask's mode; mkstemp would leave it 0600)
+    temporary = os.path.join(directory, f".{os.path.basename(stem)}.{os.getpid()}-{secrets.token_hex(4)}{extension}")
     try:
         arguments = {"format": "usda" if extension == ".usda" else "usdc"}
         if not layer.Export(temporary, args=arguments):

@@ -14,7 +14,6 @@ import glob
 import os
 import random
 import secrets
-import tempfile
 
 import numpy as np
 import torch
@@ -75,15 +74,17 @@ def _write_atomically(path: str, payload: dict):
     directory = os.path.dirname(os.path.abspath(path))
     for stale in glob.glob(os.path.join(directory, ".checkpoint-*.tmp")):  # left by a save that was killed mid-write
         os.unlink(stale)
-    descriptor, temporary = tempfile.mkstemp(prefix=".checkpoint-", suffix=".tmp", dir=directory)
+    # open(..., "xb") rather than mkstemp: the checkpoint gets the process umask's mode, not 0600
+    temporary = os.path.join(directory, f".checkpoint-{os.getpid()}-{secrets.token_hex(4)}.tmp")
     try:
-        with os.fdopen(descriptor, "wb") as file:
+        with open(temporary, "xb") as file:
             torch.save(payload, file)
             file.flush()
             os.fsync(file.fileno())
         os.replace(temporary, path)
     except BaseException:
-        os.unlink(temporary)
+        if os.path.exists(temporary):
+            os.unlink(temporary)
         raise
     directory_descriptor = os.open(directory, os.O_RDONLY)  # make the rename itself durable
     try:
