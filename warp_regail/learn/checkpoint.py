@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import glob
 import os
+import pickle
 import random
 import secrets
 
@@ -110,7 +111,9 @@ def _read(path: str, name: str) -> dict:
         raise InputError(f"{name}: no checkpoint file there")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:  # torch raises RuntimeError, UnpicklingError, EOFError, ... on damaged files
+    except pickle.UnpicklingError:  # torch's message advises weights_only=False: wrong for a user's damaged file
+        raise InputError(f"{name}: not a readable checkpoint, corrupt or not written by warp-regail") from None
+    except Exception as error:  # torch raises RuntimeError, EOFError, ... on damaged or truncated files
         raise InputError(f"{name}: not a readable checkpoint, corrupt or truncated ({_one_line(error)})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise InputError(f"{name}: not a warp-regail checkpoint")
