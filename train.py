@@ -1,8 +1,12 @@
 #!/usr/bin/env python3
 """warp-regail command line: thin; it parses, calls warp_regail, and prints.
 
-Every command takes --json to print one JSON object as the last line. Bad input (a malformed
-character or clip file, an unknown name) ends in a one-line error and exit status 1.
+Every command takes --json to print one JSON object as the last line. Bad input ends in one line
+`train.py COMMAND: error: ...` on stderr (a character file's several problems: then one line each;
+`{"error": ..., "problems": [...]}` as the last stdout line with --json), before anything is
+written: exit status 2 for a flag argparse rejects alone (type, range, choice),
+1 for everything else (files, paths, the device, goal scripts, checkpoints). The checks of paths,
+the device and goal scripts (check_* below) run before torch or warp are imported.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 
 
@@ -82,6 +87,10 @@ def command_export(args) -> dict:
     if path is None:
         raise _input_error(f"character {args.character} has no bundled clip: give --clip FILE")
     clip = load_clip_of(args, character, path)
+    failed = (clip.report or motion.validate(clip, character)).errors()
+    if failed:  # written all the same (to look at it), but said first
+        print(f"train.py export: warning: {path} fails validation: " + "; ".join(f"{check.name}: {check.message}" for check in failed),
+              file=sys.stderr)
     export_clip(character, clip.q(), clip.fps, args.out, skel=args.skel)
     return {"character": character.name, "clip": path, "out": args.out, "frames": clip.num_frames, "fps": clip.fps}
 
@@ -91,6 +100,147 @@ def command_convert(args) -> dict:
 
     return convert(args.character, args.out, args.kp_max, args.kd_max, args.torque_max, args.springs_as_servos,
                    args.feet, args.hands, args.head, args.device)
+
+
+class UsageError(Exception):
+    """An argparse rejection, carried to main() so that it is printed like every other error."""
+
+    def __init__(self, prog: str, message: str):
+        super().__init__(message)
+        self.prog = prog
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(self.prog, message)
+
+
+def number(kind, minimum=None, above=None, maximum=None):
+    """An argparse type: an int or finite float, at least `minimum` or more than `above`, at most `maximum`."""
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {'a whole' if kind is int else 'a'} number, got {text!r}") from None
+        if not math.isfinite(value) or (minimum is not None and value < minimum) or (above is not None and value <= above):
+            bound = f"at least {minimum}" if minimum is not None else "positive" if above == 0 else f"more than {above}"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {text}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be at most {maximum}, got {text}")
+        return value
+
+    parse.__name__ = kind.__name__  # argparse names the type in its 'invalid ... value' message
+    return parse
+
+
+POSITIVE_INT, POSITIVE_FLOAT = number(int, minimum=1), number(float, above=0)
+
+
+def check_device(device):
+    if device is None:
+        return
+    if not re.fullmatch(r"cpu|cuda(:\d+)?", device):
+        raise _input_error(f"--device {device}: not a device (cpu, cuda or cuda:N)")
+    if device.startswith("cuda"):
+        index, count = int(device.partition(":")[2] or 0), cuda_device_count()
+        if index >= count:
+            raise _input_error(f"--device {device}: no such CUDA device on this machine ({count} found); use --device cpu")
+
+
+def cuda_device_count() -> int:
+    """CUDA devices the driver sees, asked of libcuda directly: silent, and no warp or torch import."""
+    import ctypes
+
+    try:
+        driver = ctypes.CDLL("libcuda.so.1")
+    except OSError:  # no NVIDIA driver installed
+        return 0
+    count = ctypes.c_int(0)
+    if driver.cuInit(0) != 0 or driver.cuDeviceGetCount(ctypes.byref(count)) != 0:
+        return 0
+    return count.value
+
+
+def check_writable_file(flag: str, path: str, extensions: tuple | None = None):
+    """`path` can be created or overwritten: tried for real (access() says yes to root everywhere), and
+    a file the check creates is removed again."""
+    if extensions and os.path.splitext(path)[1].lower() not in extensions:
+        raise _input_error(f"{flag} {path}: must end in {', '.join(extensions)}")
+    if os.path.isdir(path):
+        raise _input_error(f"{flag} {path}: is a directory")
+    existed = os.path.exists(path)
+    try:
+        os.close(os.open(path, os.O_WRONLY | (0 if existed else os.O_CREAT | os.O_EXCL), 0o666))
+    except OSError as error:
+        raise _input_error(f"{flag} {path}: cannot write there ({error.strerror})") from None
+    if not existed:
+        os.unlink(path)
+
+
+def check_writable_directory(flag: str, path: str):
+    """`path` is a directory or can be made one: its nearest existing ancestor is a writable directory."""
+    ancestor = os.path.abspath(path)
+    while not os.path.exists(ancestor):
+        ancestor = os.path.dirname(ancestor)
+    if not os.path.isdir(ancestor):
+        raise _input_error(f"{flag} {path}: {ancestor if ancestor != os.path.abspath(path) else 'it'} is a file, not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise _input_error(f"{flag} {path}: cannot write in {ancestor}")
+
+
+def check_run(flag: str, run_dir: str, shipped: bool = False):
+    """`run_dir` holds a training run (its checkpoint and config) or, where `shipped`, a shipped policy too."""
+    if shipped:
+        if not os.path.isfile(os.path.join(run_dir, "config.yaml")) or not any(
+                os.path.isfile(os.path.join(run_dir, name)) for name in (CHECKPOINT, POLICY)):
+            raise _input_error(f"{flag} {run_dir}: neither a training run nor a shipped policy "
+                               f"(config.yaml and {CHECKPOINT} or {POLICY} are needed)")
+        return
+    for name in (CHECKPOINT, "config.yaml"):
+        if not os.path.isfile(os.path.join(run_dir, name)):
+            raise _input_error(f"{flag} {run_dir}: not a training run directory ({name} is missing)")
+
+
+def own_character(name: str) -> bool:
+    """A character file of one's own (trained with the humanoid recipe), not a bundled name."""
+    return name.endswith(".xml") or os.path.sep in name
+
+
+def check_train(args):
+    check_device(args.device)
+    if args.resume:
+        given = [flag for flag, value in (("--envs", args.envs), ("--config", args.config), ("--run-dir", args.run_dir))
+                 if value is not None]
+        if given:
+            raise _input_error(f"--resume continues the run as configured; {', '.join(given)} cannot be changed")
+        check_run("--resume", args.resume)
+        check_writable_directory("--resume", args.resume)
+    else:
+        own = own_character(args.character)
+        for flag, path in {"--config": args.config, "--clip": args.clip, "--character": args.character if own else None}.items():
+            if path is not None and not os.path.isfile(path):
+                raise _input_error(f"{flag} {path}: no such file")
+        args.config = args.config or config_path("humanoid" if own else args.character, args.task, args.device)
+        check_writable_directory("--run-dir", args.run_dir or "runs")
+    bad = [item for item in args.overrides if "=" not in item or not item.partition("=")[0]]
+    if bad:
+        raise _input_error(f"config override {bad[0]!r} is not key=value (e.g. ppo.learning_rate=1e-4)")
+
+
+def check_play(args):
+    from warp_regail.tools.script import read_goal_script
+
+    check_run("--run-dir", args.run_dir, shipped=True)
+    read_goal_script(args.goals)
+    check_writable_file("--out", args.out, USD_EXTENSIONS)
+
+
+def check_export(args):
+    check_writable_file("--out", args.out, USD_EXTENSIONS)
+
+
+# warp_regail.io.usd.EXTENSIONS and warp_regail.runner.CHECKPOINT and POLICY, named here to check paths before importing warp or torch
+USD_EXTENSIONS, CHECKPOINT, POLICY = (".usd", ".usdc", ".usda"), "checkpoint.pt", "policy.pt"
 
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -113,25 +263,20 @@ def command_train(args) -> dict:
     import torch
 
     from warp_regail.config import load_config
-    from warp_regail.runner import CHECKPOINT, Runner
+    from warp_regail.runner import Runner
 
     if args.resume:
         run_dir = args.resume
-        path = os.path.join(run_dir, "config.yaml")
-        if not os.path.exists(path) or not os.path.exists(os.path.join(run_dir, CHECKPOINT)):
-            raise _input_error(f"{run_dir}: nothing to resume (config.yaml and {CHECKPOINT} are needed)")
-        config = load_config(path, args.overrides)
+        config = load_config(os.path.join(run_dir, "config.yaml"), args.overrides)
     else:
         overrides = list(args.overrides) + [f"device={args.device}"]
-        preset = args.character
-        if args.character.endswith(".xml") or os.path.sep in args.character:  # a file of one's own: the humanoid recipe
-            preset = "humanoid"
+        if own_character(args.character):
             overrides.append(f"character={args.character}")
         if args.clip is not None:
             overrides.append(f"clip={args.clip}")
         if args.envs is not None:
             overrides.append(f"env.num_envs={args.envs}")
-        config = load_config(args.config or config_path(preset, args.task, args.device), overrides)
+        config = load_config(args.config, overrides)
         run_dir = args.run_dir or os.path.join("runs", f"{os.path.splitext(os.path.basename(config.character))[0]}_{config.task.name}")
     if config.device == "cpu":
         torch.set_num_threads(max(1, min(4, os.cpu_count() or 1)))
@@ -166,8 +311,6 @@ def progress_line(runner, statistics: dict, max_samples: int):
 def command_play(args) -> dict:
     from warp_regail.tools.play import play
 
-    if args.seconds <= 0:
-        raise _input_error(f"--seconds must be positive, got {args.seconds}")
     return play(args.run_dir, args.goals, args.seconds, args.out, skel=args.skel, bvh=args.bvh)
 
 
@@ -211,31 +354,19 @@ def command_ship(args) -> dict:
 def command_stress(args) -> dict:
     from warp_regail.tools.stress import stress
 
-    if args.envs < 1 or args.steps < 1:
-        raise _input_error(f"--envs and --steps must be positive, got {args.envs} and {args.steps}")
-    solver = {}
-    if args.pgs_iterations is not None:
-        if args.pgs_iterations < 1:
-            raise _input_error(f"--pgs-iterations must be positive, got {args.pgs_iterations}")
-        solver["pgs_iterations"] = args.pgs_iterations
+    solver = {} if args.pgs_iterations is None else {"pgs_iterations": args.pgs_iterations}
     return stress(args.character, args.envs, args.steps, args.terrain, args.device, projectiles=args.projectiles, **solver)
 
 
 def command_validate(args) -> dict:
     from warp_regail.tools.validate import validate
 
-    if args.states < 1:
-        raise _input_error(f"--states must be at least 1, got {args.states}")
     return validate(args.character, states=args.states, device=args.device, seed=args.seed)
 
 
 def command_bench(args) -> dict:
     from warp_regail.tools.bench import bench_physics, profile_table
 
-    if any(n < 1 for n in args.envs):
-        raise _input_error(f"--envs must be positive, got {args.envs}")
-    if args.block_dim is not None and not 1 <= args.block_dim <= 1024:
-        raise _input_error(f"--block-dim must be in [1, 1024], got {args.block_dim}")
     runs = [bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts or args.state == "fallen",
                           terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile) for envs in args.envs]
     for run in runs if args.profile else ():  # the table first; the profile stays in the report only for --json
@@ -267,7 +398,11 @@ def print_report(report: dict, as_json: bool):
         elif isinstance(value, dict) and all(isinstance(v, dict) for v in value.values()):
             print(f"{key:>26}:")
             for name, fields in value.items():
-                print(f"{'':>28}{name}: " + ", ".join(f"{k} {_short(v)}" for k, v in fields.items()))
+                if set(fields) == {"ok", "severity", "message"}:  # a clip check: its verdict, then why
+                    verdict = "ok" if fields["ok"] else "FAILS" if fields["severity"] == "error" else "warning"
+                    print(f"{'':>28}{name}: {verdict}: {fields['message']}")
+                else:
+                    print(f"{'':>28}{name}: " + ", ".join(f"{k} {_short(v)}" for k, v in fields.items()))
         elif isinstance(value, dict):
             print(f"{key:>26}: " + ", ".join(f"{k} {_short(v)}" for k, v in value.items()))
         else:
@@ -287,7 +422,7 @@ def _json_default(value):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="train.py", description=__doc__.splitlines()[0])
+    parser = Parser(prog="train.py", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def clip_source(command, required_character=True):
@@ -317,32 +452,33 @@ def build_parser() -> argparse.ArgumentParser:
     clip_source(export)
     export.add_argument("--out", required=True, help="output .usd (binary) or .usda file")
     export.add_argument("--skel", action="store_true", help="a UsdSkel skeleton and animation (for retargeting) instead of one Xform per link")
-    export.set_defaults(run=command_export)
+    export.set_defaults(run=command_export, check=check_export)
     train = commands.add_parser("train", help="train a policy with PPO + GAIL (default: a short humanoid walk on the CPU)")
     train.add_argument("--character", default="humanoid",
                        help="bundled character name (default humanoid), or an MJCF file (trained with the humanoid recipe)")
     train.add_argument("--clip", help="reference clip: ours, DeepMimic, BVH or AMP .npy (default: the bundled walk)")
     train.add_argument("--task", default="walk", help="task preset: configs/<character>_<task>.yaml (default walk)")
-    train.add_argument("--envs", type=int, help="number of parallel envs (config: env.num_envs)")
+    train.add_argument("--envs", type=POSITIVE_INT, help="number of parallel envs (config: env.num_envs)")
     train.add_argument("--device", default="cpu", choices=["cpu", "cuda"], help="simulation and learner device")
-    train.add_argument("--max-samples", type=int, help="stop after this many env steps (config: train.max_samples)")
+    train.add_argument("--max-samples", type=POSITIVE_INT,
+                       help="stop after this many env steps (config: train.max_samples; a resumed run keeps its own)")
     train.add_argument("--run-dir", help="where checkpoints, TensorBoard events and the config go (default runs/<character>_<task>)")
     train.add_argument("--config", help="a config YAML instead of the preset")
     train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
     train.add_argument("--no-usd", action="store_true", help="skip the final rollout's USD file")
     train.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. ppo.learning_rate=1e-4")
     train.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    train.set_defaults(run=command_train)
+    train.set_defaults(run=command_train, check=check_train)
 
     play = commands.add_parser("play", help="drive a trained policy with a goal script and record it to USD")
     play.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
     play.add_argument("--goals", required=True, help="JSON or YAML list of timed goals, e.g. [{\"t\": 0, \"speed\": 1.0}]")
-    play.add_argument("--seconds", type=float, default=10.0)
+    play.add_argument("--seconds", type=POSITIVE_FLOAT, default=10.0)
     play.add_argument("--out", required=True, help="output .usd or .usda")
     play.add_argument("--skel", action="store_true", help="a UsdSkel skeleton and animation (for retargeting) instead of one Xform per link")
     play.add_argument("--bvh", help="also write the rollout as BVH on the character's own skeleton (y up, cm)")
     play.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    play.set_defaults(run=command_play)
+    play.set_defaults(run=command_play, check=check_play)
 
     export_policy = commands.add_parser("export-policy", help="write a trained policy with its normaliser and action mapping as ONNX")
     export_policy.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
@@ -369,12 +505,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluation = commands.add_parser("eval", help="measure a trained policy: speed ratio (Fig. 8), direction error, falls")
     evaluation.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
-    evaluation.add_argument("--envs", type=int, default=16)
-    evaluation.add_argument("--seconds", type=float, default=10.0, help="episode length (default 10)")
-    evaluation.add_argument("--speed", type=float, help="one fixed goal speed (m/s) instead of random goals and the scenarios")
-    evaluation.add_argument("--direction-deg", type=float, help="the fixed goal's direction from the starting heading (default 0)")
+    evaluation.add_argument("--envs", type=POSITIVE_INT, default=16)
+    evaluation.add_argument("--seconds", type=POSITIVE_FLOAT, default=10.0, help="episode length (default 10)")
+    evaluation.add_argument("--speed", type=number(float, minimum=0), help="one fixed goal speed (m/s) instead of random goals and the scenarios")
+    evaluation.add_argument("--direction-deg", type=number(float), help="the fixed goal's direction from the starting heading (default 0)")
     evaluation.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    evaluation.set_defaults(run=command_eval)
+    evaluation.set_defaults(run=command_eval, check=lambda args: check_run("--run-dir", args.run_dir, shipped=True))
 
     plot = commands.add_parser("plot", help="draw a run's learning curves (metrics.jsonl) against samples")
     plot.add_argument("--run-dir", required=True)
@@ -390,11 +526,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     validate = commands.add_parser("validate", help="compare our FK, H, C and accelerations with MuJoCo on a character")
     validate.add_argument("--character", required=True, help="bundled character name or MJCF file")
-    validate.add_argument("--states", type=int, default=8, help="random non-zero states to compare (default 8)")
+    validate.add_argument("--states", type=POSITIVE_INT, default=8, help="random non-zero states to compare (default 8)")
     validate.add_argument("--device", default=None, help="cpu or cuda (default: Warp's default device)")
     validate.add_argument("--seed", type=int, default=0)
     validate.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    validate.set_defaults(run=command_validate, failed=lambda report: not report["passed"])
+    validate.set_defaults(run=command_validate, check=lambda args: check_device(args.device), failed=lambda report: not report["passed"])
 
     conversion = commands.add_parser("convert", help="write a public MJCF in our subset (both our loader and MuJoCo load it)")
     conversion.add_argument("--character", required=True, help="the MJCF file to convert")
@@ -413,47 +549,58 @@ def build_parser() -> argparse.ArgumentParser:
 
     stress_test = commands.add_parser("stress", help="random targets and gains on a character: NaN envs, penetration, limits")
     stress_test.add_argument("--character", required=True, help="bundled character name or MJCF file")
-    stress_test.add_argument("--envs", type=int, default=32)
-    stress_test.add_argument("--steps", type=int, default=300, help="control steps (30 Hz)")
+    stress_test.add_argument("--envs", type=POSITIVE_INT, default=32)
+    stress_test.add_argument("--steps", type=POSITIVE_INT, default=300, help="control steps (30 Hz)")
     stress_test.add_argument("--terrain", choices=["flat", "perlin"], default="flat")
     stress_test.add_argument("--projectiles", action="store_true", help="throw a cube at a random link of every env each second")
-    stress_test.add_argument("--pgs-iterations", type=int, default=None, help="constraint solver sweeps per solve (default: the simulator's)")
+    stress_test.add_argument("--pgs-iterations", type=POSITIVE_INT, default=None, help="constraint solver sweeps per solve (default: the simulator's)")
     stress_test.add_argument("--device", default=None, help="cpu or cuda")
     stress_test.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    stress_test.set_defaults(run=command_stress)
+    stress_test.set_defaults(run=command_stress, check=lambda args: check_device(args.device))
 
     bench = commands.add_parser("bench", help="benchmarks (see bench/)")
     bench.add_argument("what", choices=["physics"], help="what to measure")
     bench.add_argument("--character", default="humanoid", help="bundled character name or MJCF file")
     bench.add_argument("--device", default=None, help="cpu or cuda")
-    bench.add_argument("--envs", type=int, nargs="+", default=[64], help="numbers of envs to run")
-    bench.add_argument("--seconds", type=float, default=2.0, help="timed seconds per run")
+    bench.add_argument("--envs", type=POSITIVE_INT, nargs="+", default=[64], help="numbers of envs to run")
+    bench.add_argument("--seconds", type=POSITIVE_FLOAT, default=2.0, help="timed seconds per run")
     bench.add_argument("--contacts", action="store_true", help="standing on the ground, with contacts and self-collision")
     bench.add_argument("--terrain", choices=["flat", "perlin"], default="flat", help="ground for --contacts")
-    bench.add_argument("--block-dim", type=int, default=None, help="threads per block of the simulator's launches (default: 32 on CUDA)")
+    bench.add_argument("--block-dim", type=number(int, minimum=1, maximum=1024), default=None, help="threads per block of the simulator's launches (default: 32 on CUDA)")
     bench.add_argument("--state", choices=["standing", "fallen"], default="standing",
                        help="fallen: lying on the ground after a ragdoll fall (implies --contacts)")
     bench.add_argument("--profile", action="store_true", help="time per pipeline stage (a table, and 'profile' in --json)")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    bench.set_defaults(run=command_bench)
+    bench.set_defaults(run=command_bench, check=lambda args: check_device(args.device))
     return parser
 
 
-def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    import warp as wp
+def fail(prog: str, error: Exception, as_json: bool, status: int) -> int:
+    """One line on stderr; a file's several problems (CharacterError) a summary line, then one line each."""
+    problems = getattr(error, "problems", None) or []
+    text = str(error).strip() if len(problems) > 1 else " ".join(str(error).split())
+    print(f"{prog}: error: {text}", file=sys.stderr)
+    if as_json:  # the problems as data too: a file's every problem, one string each
+        print(json.dumps({"error": text.splitlines()[0], "problems": problems or [text]}))
+    return status
 
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        args = build_parser().parse_args(argv)
+    except UsageError as error:
+        return fail(error.prog, error, "--json" in argv, 2)
     from warp_regail.errors import USER_ERRORS
 
-    wp.config.log_level = wp.LOG_WARNING
-
     try:
+        getattr(args, "check", lambda args: None)(args)
+        import warp as wp
+
+        wp.config.log_level = wp.LOG_WARNING
         report = args.run(args)
     except USER_ERRORS as error:
-        print(f"train.py {args.command}: error: {error}", file=sys.stderr)
-        if getattr(args, "json", False):  # the problems as data: a file's every problem, one string each
-            print(json.dumps({"error": str(error).splitlines()[0], "problems": getattr(error, "problems", [str(error)])}))
-        return 1
+        return fail(f"train.py {args.command}", error, args.json, 1)
     print_report(report, args.json)
     return 1 if getattr(args, "failed", lambda report: False)(report) else 0
 

@@ -60,7 +60,7 @@ def test_export_writes_the_clip_as_usd(tmp_path):
     assert stage.GetTimeCodesPerSecond() == report["fps"]
     missing = tmp_path / "no" / "walk.usd"
     result = train("export", "--character", "humanoid", "--out", str(missing))
-    assert result.returncode == 1 and "does not exist" in result.stderr and not missing.exists()
+    assert result.returncode == 1 and f"--out {missing}: cannot write there" in result.stderr and not missing.exists()
 
 
 def test_validate_agrees_with_mujoco_on_a_third_party_file():
@@ -70,10 +70,6 @@ def test_validate_agrees_with_mujoco_on_a_third_party_file():
     # MuJoCo agrees, but the file's right arm, turned 10 deg inward, rests in the right thigh: validate says so.
     assert result.returncode == 1 and set(report["failed"]) == {"rest_overlap"}
     assert "right_hand-right_thigh" in report["failed"]["rest_overlap"]
-    result = train("validate", "--character", "humanoid", "--states", "0")
-    assert result.returncode == 1 and "--states" in result.stderr and "Traceback" not in result.stderr
-    result = train("bench", "physics", "--envs", "0")
-    assert result.returncode == 1 and "--envs" in result.stderr
 
 
 def test_stress_reports_finite_envs_within_joint_limits():
@@ -85,8 +81,6 @@ def test_stress_reports_finite_envs_within_joint_limits():
     assert report["worst_limit_violation_rad"] <= 0.05  # the simulator's documented limit tolerance
     assert 0.0 <= report["worst_penetration_m"] <= 0.02  # the stress bar
     assert report["worst_projectile_penetration_m"] > 0.0  # the cubes reached the character or the ground
-    result = train("stress", "--character", "quadruped", "--steps", "0")
-    assert result.returncode == 1 and "--steps" in result.stderr
 
 
 def test_output_files_take_the_process_umask(tmp_path):

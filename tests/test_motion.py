@@ -289,7 +289,7 @@ def test_validation_catches_broken_clips(humanoid, tmp_path):
     with pytest.raises(motion.ClipError, match=f"{path}: validation failed: does not loop: 'neck_z'"):
         motion.load_clip(str(path), humanoid, motion.ClipOptions(warnings_fatal=True))
     motion.save_clip(over, str(path))
-    with pytest.raises(motion.ClipError, match=f"{path}: validation failed: angles within limits .* at 'right_knee_y', frame 10"):
+    with pytest.raises(motion.ClipError, match=f"{path}: validation failed: angles outside the joint limits .* at 'right_knee_y', frame 10"):
         motion.load_clip(str(path), humanoid)
 
 

@@ -3,14 +3,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
 
 import numpy as np
 import torch
 import warp as wp
-import yaml
 
 from ..assets.motion import Clip, joint_layout, save_bvh
 from ..config import load_config
@@ -20,10 +18,8 @@ from ..learn.networks import ActorCritic
 from ..runner import CHECKPOINT, POLICY, make_env
 from ..sim.projectiles import throw_at
 from ..io.usd import Recorder
+from .script import read_goal_script
 
-GOAL_KEYS = {"t", "speed", "direction_deg", "facing_deg", "gaze_yaw_deg", "gaze_pitch_deg", "hand", "throw", "pull"}
-# A scripted throw: a cube at a link, from a side relative to the character's facing (0 = from the front).
-THROW_DEFAULTS = {"link": None, "size": 0.2, "mass": 5.0, "speed": 5.0, "from_deg": 0.0, "elevation_deg": 10.0, "distance": 1.5}
 # Fixed evaluation scenarios: target speed (m/s), direction of motion from the starting heading, facing relative to it (deg).
 SCENARIOS = {"forward": (1.2, 0.0, 0.0), "turn_left": (1.0, 90.0, 0.0), "backward": (0.8, 180.0, 180.0),
              "sideways": (0.8, 90.0, -90.0), "slow": (0.5, -45.0, 0.0), "stand": (0.0, 0.0, 0.0)}
@@ -47,39 +43,6 @@ def load_run(run_dir: str, num_envs: int, projectiles: int = 0, device: str | No
     env.schedule.samples = extra["samples"]  # the goal curriculum where the run left it (eval's trained range)
     env.settings.episode_seconds = 1.0e9
     return config, env, actor_critic
-
-
-def read_goal_script(path: str) -> list:
-    try:
-        with open(path) as f:
-            goals = yaml.safe_load(f) if path.endswith((".yaml", ".yml")) else json.load(f)
-    except (json.JSONDecodeError, yaml.YAMLError) as error:
-        raise InputError(f"{path}: not a valid goal script ({error})") from None
-    if not isinstance(goals, list) or not goals:
-        raise InputError(f"{path}: a goal script is a non-empty list of timed goals, e.g. [{{\"t\": 0, \"speed\": 1.0}}]")
-    for i, goal in enumerate(goals):
-        if not isinstance(goal, dict) or "t" not in goal:
-            raise InputError(f"{path}: goal {i} must be a mapping with a time 't' (s)")
-        unknown = set(goal) - GOAL_KEYS
-        if unknown:
-            raise InputError(f"{path}: goal {i} has unknown keys {sorted(unknown)} (known: {', '.join(sorted(GOAL_KEYS))})")
-        if "throw" in goal:
-            throw = goal["throw"]
-            if not isinstance(throw, dict) or set(throw) - set(THROW_DEFAULTS):
-                raise InputError(f"{path}: goal {i}: 'throw' is a mapping of {', '.join(THROW_DEFAULTS)}")
-            goal["throw"] = {**THROW_DEFAULTS, **throw}
-            for key in ("size", "mass", "speed", "distance"):
-                if not isinstance(goal["throw"][key], (int, float)) or goal["throw"][key] <= 0:
-                    raise InputError(f"{path}: goal {i}: throw {key} must be a positive number, got {goal['throw'][key]!r}")
-        pull = goal.get("pull")
-        if pull is not None and not (isinstance(pull, dict) and set(pull) == {"link", "force"} and isinstance(pull["link"], str)
-                                     and isinstance(pull["force"], list) and len(pull["force"]) == 3
-                                     and all(isinstance(f, (int, float)) for f in pull["force"])):
-            raise InputError(f"{path}: goal {i}: 'pull' is null (release) or {{\"link\": NAME, \"force\": [fx, fy, fz]}} (N, world)")
-    sizes = {goal["throw"]["size"] for goal in goals if "throw" in goal}
-    if len(sizes) > 1:
-        raise InputError(f"{path}: the throws use sizes {sorted(sizes)}; one script throws one size of cube (the USD has one)")
-    return sorted(goals, key=lambda goal: goal["t"])
 
 
 def link_of(character, name: str) -> int:

@@ -170,8 +170,10 @@ def validate(clip: Clip, character: Character, stance_height_m: float | None = N
     worst = max(0.0, float(excess[frame, dof]))
     dof_names = [name for joint in character.joints for name in joint.dof_names]
     worst_dof = dof_names[dof] if worst > 0 else ""
-    checks.append(Check("limits", worst <= LIMIT_TOLERANCE_RAD, "angles within limits" if worst == 0 else
-                        f"angles within limits (worst violation {math.degrees(worst):.3f} deg at '{worst_dof}', frame {frame})"))
+    where = f"worst {math.degrees(worst):.3f} deg past the limit at '{worst_dof}', frame {frame}"
+    ok = worst <= LIMIT_TOLERANCE_RAD
+    checks.append(Check("limits", ok, "angles within limits" if worst == 0 else
+                        f"angles within limits to rounding ({where})" if ok else f"angles outside the joint limits ({where})"))
 
     if clip.loop:
         checks.append(_loop_check(clip, dof_names))

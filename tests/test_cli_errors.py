@@ -1,0 +1,148 @@
+"""Every bad input to train.py is one line `train.py CMD: error: ...` on stderr, exit 2 (argparse) or
+1 (the rest), no traceback and no file written; checked before torch or warp load, so each case
+costs about a second."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+import train as cli  # noqa: E402  (train.py at the root is the command line, not a package)
+
+NO_GPU = cli.cuda_device_count() == 0
+GOALS = {"speed.json": '[{"t": 0, "speed": "fast"}]', "negative.json": '[{"t": -1, "speed": 1.0}]',
+         "hand.json": '[{"t": 0, "hand": [1, 2]}]', "notjson.json": '[{"t": 0,', "empty.json": "[]",
+         "bool.json": '[{"t": 0, "speed": true}]', "throw.json": '[{"t": 0, "throw": {"mass": -1}}]',
+         "ok.json": '[{"t": 0, "speed": 1.0}]'}
+
+# (arguments, exit status, text the one-line error must hold); FILE is an existing file, RUN a
+# directory with an (empty) config.yaml and checkpoint.pt, EMPTY an empty directory
+CASES = [
+    ("train --envs 0", 2, "argument --envs: must be at least 1, got 0"),
+    ("train --envs -5", 2, "argument --envs: must be at least 1, got -5"),
+    ("train --envs two", 2, "--envs: must be a whole number, got 'two'"),
+    ("train --max-samples 0", 2, "argument --max-samples: must be at least 1, got 0"),
+    ("train --max-samples -5", 2, "argument --max-samples: must be at least 1"),
+    ("train --device tpu", 2, "argument --device: invalid choice: 'tpu'"),
+    ("train --run-dir FILE", 1, "--run-dir FILE: it is a file, not a directory"),
+    ("train --run-dir FILE/sub", 1, "FILE is a file, not a directory"),
+    ("train --config EMPTY/missing.yaml", 1, "--config EMPTY/missing.yaml: no such file"),
+    ("train --character robot", 1, "no config for character 'robot'"),
+    ("train --resume EMPTY", 1, "--resume EMPTY: not a training run directory (checkpoint.pt is missing)"),
+    ("train --resume RUN --envs 4", 1, "--envs cannot be changed"),
+    ("train ppo.learning_rate", 1, "config override 'ppo.learning_rate' is not key=value"),
+    ("eval --run-dir RUN --envs 0", 2, "argument --envs: must be at least 1, got 0"),
+    ("eval --run-dir RUN --seconds -1", 2, "argument --seconds: must be positive, got -1"),
+    ("eval --run-dir RUN --seconds nan", 2, "argument --seconds: must be positive, got nan"),
+    ("eval --run-dir EMPTY", 1, "--run-dir EMPTY: neither a training run nor a shipped policy"),
+    ("play --run-dir RUN --goals EMPTY/ok.json --out x.usd --seconds 0", 2, "argument --seconds: must be positive, got 0"),
+    ("play --run-dir RUN --goals EMPTY/speed.json --out x.usd", 1, "goal 0: 'speed' must be a number >= 0, got 'fast'"),
+    ("play --run-dir RUN --goals EMPTY/bool.json --out x.usd", 1, "goal 0: 'speed' must be a number >= 0, got True"),
+    ("play --run-dir RUN --goals EMPTY/negative.json --out x.usd", 1, "goal 0: 't' must be a number >= 0, got -1"),
+    ("play --run-dir RUN --goals EMPTY/hand.json --out x.usd", 1, "goal 0: 'hand' is a position [x, y, z]"),
+    ("play --run-dir RUN --goals EMPTY/throw.json --out x.usd", 1, "throw mass must be a positive number, got -1"),
+    ("play --run-dir RUN --goals EMPTY/notjson.json --out x.usd", 1, "notjson.json: not a valid goal script"),
+    ("play --run-dir RUN --goals EMPTY/empty.json --out x.usd", 1, "a goal script is a non-empty list"),
+    ("play --run-dir RUN --goals EMPTY/missing.json --out x.usd", 1, "missing.json"),
+    ("play --run-dir RUN --goals EMPTY/ok.json --out FILE/x.usd", 1, "--out FILE/x.usd: cannot write there (Not a directory)"),
+    ("play --run-dir EMPTY --goals EMPTY/ok.json --out x.usd", 1, "--run-dir EMPTY: neither a training run nor a shipped policy"),
+    ("export --character humanoid --out x.txt", 1, "--out x.txt: must end in .usd, .usdc, .usda"),
+    ("export --character humanoid --out EMPTY.usd", 1, "is a directory"),
+    ("export --character humanoid --out EMPTY/no/x.usd", 1, "--out EMPTY/no/x.usd: cannot write there (No such file or directory)"),
+    ("export --character humanoid --out FILE/x.usda", 1, "--out FILE/x.usda: cannot write there (Not a directory)"),
+    ("export --character robot --out x.usd", 1, "unknown character 'robot'"),
+    ("clip --character humanoid --clip EMPTY/missing.json", 1, "missing.json"),
+    ("clip --character humanoid --format mp4", 2, "argument --format: invalid choice: 'mp4'"),
+    ("validate --character humanoid --states 0", 2, "argument --states: must be at least 1, got 0"),
+    ("validate --character humanoid --device gpu", 1, "--device gpu: not a device (cpu, cuda or cuda:N)"),
+    ("stress --character humanoid --envs 0", 2, "argument --envs: must be at least 1, got 0"),
+    ("stress --character humanoid --steps -1", 2, "argument --steps: must be at least 1, got -1"),
+    ("stress --character humanoid --pgs-iterations 0", 2, "argument --pgs-iterations: must be at least 1, got 0"),
+    ("stress --character humanoid --device cuda:7", 1, "--device cuda:7: no such CUDA device on this machine"),
+    ("bench physics --envs 4 0", 2, "argument --envs: must be at least 1, got 0"),
+    ("bench physics --seconds 0", 2, "argument --seconds: must be positive, got 0"),
+    ("bench physics --block-dim 2048", 2, "argument --block-dim: must be at most 1024, got 2048"),
+    ("bench physics --block-dim 0", 2, "argument --block-dim: must be at least 1, got 0"),
+    ("bench walking", 2, "argument what: invalid choice: 'walking'"),
+]
+if NO_GPU:
+    CASES += [("train --device cuda", 1, "--device cuda: no such CUDA device on this machine (0 found); use --device cpu")]
+
+
+@pytest.fixture
+def places(tmp_path):
+    (tmp_path / "FILE").write_text("not a directory\n")
+    (tmp_path / "EMPTY").mkdir()
+    (tmp_path / "EMPTY.usd").mkdir()
+    for name, text in GOALS.items():
+        (tmp_path / "EMPTY" / name).write_text(text)
+    (tmp_path / "RUN").mkdir()
+    for name in ("config.yaml", "checkpoint.pt"):
+        (tmp_path / "RUN" / name).write_text("")
+    return tmp_path
+
+
+def tree(path) -> dict:
+    return {str(p.relative_to(path)): p.stat().st_size for p in path.rglob("*")}
+
+
+@pytest.mark.parametrize("arguments, status, message", CASES, ids=[case[0] for case in CASES])
+def test_bad_input_is_one_line_and_writes_nothing(places, arguments, status, message):
+    command = arguments.split()[0]
+    before = tree(places)
+    result = subprocess.run([sys.executable, os.path.join(ROOT, "train.py"), *arguments.split()], capture_output=True, text=True,
+                            cwd=places)
+    lines = [line for line in result.stderr.splitlines() if not line.startswith("Warp CUDA warning")]  # warp's, on GPU-less hosts
+    assert result.returncode == status, result.stderr
+    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+    assert lines[0].startswith(f"train.py {command}: error: ") and message in lines[0], lines[0]
+    assert tree(places) == before  # no run dir, no output file, no probe left behind
+
+
+@pytest.mark.parametrize("arguments, status, message", CASES, ids=[case[0] for case in CASES])
+def test_with_json_the_error_is_also_the_last_stdout_line(places, monkeypatch, capsys, arguments, status, message):
+    monkeypatch.chdir(places)  # in-process main(): the same code path as above, without a second interpreter per case
+    assert cli.main(arguments.split() + ["--json"]) == status
+    captured = capsys.readouterr()
+    error = captured.err.strip().split(": error: ", 1)[1]
+    assert message in error and json.loads(captured.out.strip().splitlines()[-1]) == {"error": error, "problems": [error]}
+
+
+def test_the_command_line_names_the_package_constants_it_checks_against():
+    from warp_regail.io.usd import EXTENSIONS
+    from warp_regail.runner import CHECKPOINT, POLICY
+
+    assert set(cli.USD_EXTENSIONS) == set(EXTENSIONS) and (cli.CHECKPOINT, cli.POLICY) == (CHECKPOINT, POLICY)
+
+
+def test_a_corrupt_checkpoint_is_named_without_torch_advice(tmp_path):
+    from warp_regail.errors import InputError
+    from warp_regail.learn.checkpoint import load_checkpoint
+
+    path = tmp_path / "checkpoint.pt"
+    for content in (os.urandom(4096), b"PK\x03\x04" + os.urandom(200)):
+        path.write_bytes(content)
+        with pytest.raises(InputError) as error:
+            load_checkpoint(str(path), {})
+        assert str(error.value).startswith(f"{path}: not a readable checkpoint") and "weights_only" not in str(error.value)
+        assert "\n" not in str(error.value)
+
+
+def test_a_clip_past_its_limits_fails_and_export_warns(tmp_path):
+    clip = json.load(open(os.path.join(ROOT, "characters", "humanoid_walk.json")))
+    clip["joints"]["abdomen"] = [[angle + 20.0 for angle in row] for row in clip["joints"]["abdomen"]]
+    path = tmp_path / "bent.json"
+    path.write_text(json.dumps(clip))
+    train = [sys.executable, os.path.join(ROOT, "train.py")]
+    result = subprocess.run(train + ["clip", "--character", "humanoid", "--clip", str(path)], capture_output=True, text=True)
+    assert result.returncode == 1
+    assert "limits: FAILS: angles outside the joint limits (worst 11" in result.stdout and "within limits" not in result.stdout
+    out = tmp_path / "bent.usda"
+    result = subprocess.run(train + ["export", "--character", "humanoid", "--clip", str(path), "--out", str(out)],
+                            capture_output=True, text=True)
+    assert result.returncode == 0 and out.exists()
+    assert f"train.py export: warning: {path} fails validation: limits: angles outside the joint limits" in result.stderr
