@@ -103,6 +103,7 @@ class Runner:
         self.iteration, self.samples = 0, 0
         self._leg_dofs = self.env.leg_dofs()
         self.writer, self.commit = None, source_commit()
+        self.resumed_at = 0  # the sample count this session's logs start after
 
     # -- checkpoints
     def stateful(self) -> dict:
@@ -202,7 +203,8 @@ class Runner:
             except ImportError:  # tensorboard is an install requirement; a bare machine still gets metrics.jsonl
                 print("warp-regail: tensorboard is not installed; scalars go to metrics.jsonl only", file=sys.stderr)
                 SummaryWriter = None
-            self.writer = SummaryWriter(self.run_dir) if SummaryWriter else False
+            # purge_step: TensorBoard drops what an earlier, killed session logged after this run's checkpoint
+            self.writer = SummaryWriter(self.run_dir, purge_step=self.resumed_at + 1) if SummaryWriter else False
         if self.writer:
             for name, value in statistics.items():
                 self.writer.add_scalar(name, value, self.samples)
@@ -210,9 +212,30 @@ class Runner:
         with open(os.path.join(self.run_dir, "metrics.jsonl"), "a") as f:  # the same scalars, for scripts
             f.write(json.dumps({"iteration": self.iteration, "samples": self.samples, **statistics}) + "\n")
 
+    def _start_logs(self):
+        """Keep metrics.jsonl's rows up to the checkpoint's iteration (TensorBoard: purge_step): a run killed
+        after it logged more, and a half-written last row, would otherwise show twice once resumed."""
+        self.resumed_at = self.samples
+        path = os.path.join(self.run_dir, "metrics.jsonl")
+        if not os.path.exists(path):
+            return
+        kept = []
+        with open(path) as f:
+            for line in f:
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    break
+                if row["iteration"] > self.iteration:
+                    break
+                kept.append(line)
+        with open(path, "w") as f:
+            f.writelines(kept)
+
     def train(self, max_samples: int, progress=None, stop=lambda: False):
         os.makedirs(self.run_dir, exist_ok=True)
         save_config(self.config, os.path.join(self.run_dir, "config.yaml"))
+        self._start_logs()
         while self.samples < max_samples and not stop():
             statistics = self.iterate()
             self.log(statistics)
