@@ -265,11 +265,12 @@ def command_train(args) -> dict:
     from warp_regail.config import load_config
     from warp_regail.runner import Runner
 
+    budget = [] if args.max_samples is None else [f"train.max_samples={args.max_samples}"]  # saved in config.yaml: a resume keeps it
     if args.resume:
         run_dir = args.resume
-        config = load_config(os.path.join(run_dir, "config.yaml"), args.overrides)
+        config = load_config(os.path.join(run_dir, "config.yaml"), list(args.overrides) + budget)
     else:
-        overrides = list(args.overrides) + [f"device={args.device}"]
+        overrides = list(args.overrides) + budget + [f"device={args.device}"]
         if own_character(args.character):
             overrides.append(f"character={args.character}")
         if args.clip is not None:
@@ -283,7 +284,7 @@ def command_train(args) -> dict:
     runner = Runner(config, run_dir)
     if args.resume:
         runner.load(os.path.join(run_dir, CHECKPOINT))
-    max_samples = args.max_samples or config.train.max_samples
+    max_samples = config.train.max_samples
     stop = {"now": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))  # finish the iteration, save, exit cleanly
     runner.train(max_samples, progress=lambda r, s: progress_line(r, s, max_samples), stop=lambda: stop["now"])

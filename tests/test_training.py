@@ -45,23 +45,34 @@ def test_resume_equals_a_straight_run_bitwise(tmp_path):
     assert torch.equal(resumed.env.q, straight.env.q)
 
 
-def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
-    run_dir = tmp_path / "run"
+def test_killed_run_resumes_from_its_last_checkpoint_to_its_own_budget(tmp_path):
+    """SIGKILL after the run logged iterations past its checkpoint (every 3rd): the resumed run, given no
+    --max-samples, stops at the original budget, and metrics.jsonl and TensorBoard hold each iteration once."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run_dir, per_iteration, iterations = tmp_path / "run", 4 * 8, 12
     command = [sys.executable, os.path.join(ROOT, "train.py"), "train", "--run-dir", str(run_dir), "--no-usd",
-               "--max-samples", "100000", *SMALL]
+               "--max-samples", str(iterations * per_iteration), *SMALL, "train.checkpoint_every=3"]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 240
-    while not (run_dir / CHECKPOINT).exists() and time.time() < deadline and process.poll() is None:
-        time.sleep(0.5)
-    time.sleep(1.0)
+    metrics, deadline = run_dir / "metrics.jsonl", time.time() + 240
+    while time.time() < deadline and process.poll() is None:  # kill once iteration 4 or 5 is logged, past checkpoint 3
+        if metrics.exists() and sum(1 for _ in open(metrics)) in (4, 5):
+            break
+        time.sleep(0.05)
     process.send_signal(signal.SIGKILL)  # no chance to save: the last atomic checkpoint must do
     process.wait()
     assert (run_dir / CHECKPOINT).exists()  # a kill during a save leaves its temporary file, never a torn checkpoint
-    saved = torch.load(run_dir / CHECKPOINT, weights_only=False)["extra"]["samples"]
-    result = train("train", "--resume", str(run_dir), "--max-samples", str(saved + 32), "--no-usd", "--json")
+    saved = torch.load(run_dir / CHECKPOINT, weights_only=False)["extra"]["iteration"]
+    logged = [json.loads(line)["iteration"] for line in open(metrics)]
+    assert saved == 3 and max(logged) > saved  # the kill left logged iterations the checkpoint does not hold
+    result = train("train", "--resume", str(run_dir), "--no-usd", "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["samples"] == saved + 32  # continued from the checkpoint, one more iteration of 4 × 8
+    assert report["samples"] == iterations * per_iteration and report["iterations"] == iterations  # the original budget
+    assert [json.loads(line)["iteration"] for line in open(metrics)] == list(range(1, iterations + 1))
+    events = EventAccumulator(str(run_dir))
+    events.Reload()  # reads both sessions' event files; the second one's purge_step drops the first's stretch past the checkpoint
+    assert [event.step for event in events.Scalars("r_v")] == [per_iteration * i for i in range(1, iterations + 1)]
     assert not [p for p in os.listdir(run_dir) if p.endswith(".tmp")]  # the next save removed any stale one
 
 
@@ -75,7 +86,7 @@ def test_bad_runs_and_names_give_one_line_errors(tmp_path):
         (("train", "--character", "robot"), "no config for character 'robot'"),
         (("train", "--task", "dance"), "task 'dance'"),
         (("train", "ppo.learning_rte=1e-4"), "unknown key 'ppo.learning_rte'"),
-        (("train", "--resume", str(tmp_path / "nothing")), "nothing to resume"),
+        (("train", "--resume", str(tmp_path / "nothing")), "not a training run directory"),
     ]
     for args, message in cases:
         result = train(*args)
