@@ -1,5 +1,7 @@
 from setuptools import find_packages, setup
 
+# On a machine without a GPU, install torch first from its CPU index (README, "Install"): a plain
+# `pip install` of this package pulls the CUDA build of torch (several GB).
 # kernels/ and characters/ sit at the top level (the design card) but install inside warp_regail.
 setup(
     name="warp-regail",
@@ -13,6 +15,6 @@ setup(
         "warp_regail.characters": "characters",
     },
     package_data={"warp_regail.characters": ["*.xml", "*.json", "*.md"]},
-    install_requires=["warp-lang>=1.19", "torch", "usd-core", "numpy", "pyyaml", "tensorboard", "matplotlib", "pillow"],
+    install_requires=["warp-lang>=1.19", "torch", "usd-core", "numpy", "pyyaml", "tensorboard", "matplotlib", "pillow", "tqdm"],
     extras_require={"test": ["pytest", "mujoco>=3.2", "onnx", "onnxruntime"]},
 )
