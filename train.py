@@ -257,13 +257,20 @@ def config_path(character: str, task: str, device: str) -> str:
     return base + ".yaml"
 
 
+def say(command: str, message: str):
+    """A start-up step on stderr, so that the first minute (imports, kernels, envs) is not silent."""
+    print(f"train.py {command}: {message}", file=sys.stderr, flush=True)
+
+
 def command_train(args) -> dict:
     import signal
 
+    say("train", "loading torch and warp")
     import torch
 
     from warp_regail.config import load_config
     from warp_regail.runner import Runner
+    from warp_regail.tools.progress import progress_bar
 
     budget = [] if args.max_samples is None else [f"train.max_samples={args.max_samples}"]  # saved in config.yaml: a resume keeps it
     if args.resume:
@@ -281,37 +288,43 @@ def command_train(args) -> dict:
         run_dir = args.run_dir or os.path.join("runs", f"{os.path.splitext(os.path.basename(config.character))[0]}_{config.task.name}")
     if config.device == "cpu":
         torch.set_num_threads(max(1, min(4, os.cpu_count() or 1)))
+    say("train", f"building {config.env.num_envs} envs of {os.path.basename(config.character)} on {config.device} "
+                 "(Warp compiles its kernels on a first run, about a minute, then reuses its cache)")
     runner = Runner(config, run_dir)
     if args.resume:
         runner.load(os.path.join(run_dir, CHECKPOINT))
+        say("train", f"resumed {run_dir} at {runner.samples} samples (iteration {runner.iteration})")
     max_samples = config.train.max_samples
     stop = {"now": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))  # finish the iteration, save, exit cleanly
-    runner.train(max_samples, progress=lambda r, s: progress_line(r, s, max_samples), stop=lambda: stop["now"])
-    print(file=sys.stderr)
+    if runner.samples < max_samples:
+        say("train", f"training to {max_samples} samples; the first iteration also compiles the step's kernels")
+    # elapsed, ETA and samples/s from tqdm; smoothing=0.1 makes the rate a moving average over ~10 iterations
+    with progress_bar(total=max_samples, initial=min(runner.samples, max_samples), desc="training", unit=" samples",
+                      smoothing=0.1) as bar:
+        def progress(runner, statistics):
+            disc_accuracy = 0.5 * (statistics["gail/agent_accuracy"] + statistics["gail/expert_accuracy"])
+            bar.set_postfix_str(f"r_D {statistics['disc_reward']:.3f}, r_v {statistics['r_v']:.3f}, "
+                                f"episode {statistics['episode_seconds']:.2f} s, falls {statistics['fall_rate']:.2f}, "
+                                f"KL {statistics['ppo/approx_kl']:.3f}, disc acc {disc_accuracy:.2f}", refresh=False)
+            bar.update(min(runner.samples, max_samples) - bar.n)
+
+        runner.train(max_samples, progress=progress, stop=lambda: stop["now"])
     report = {"run_dir": run_dir, "iterations": runner.iteration, "samples": runner.samples,
               "checkpoint": os.path.join(run_dir, CHECKPOINT), "interrupted": stop["now"]}
     if not stop["now"] and not args.no_usd:
         from warp_regail.tools.play import play
 
         goals = os.path.join(CONFIG_DIR, "goals_demo.json")
+        say("train", f"recording a 10 s rollout of the policy to {os.path.join(run_dir, 'rollout.usd')}")
         report["usd"] = play(run_dir, goals, 10.0, os.path.join(run_dir, "rollout.usd"))["out"]
     return report
-
-
-def progress_line(runner, statistics: dict, max_samples: int):
-    done = min(runner.samples / max_samples, 1.0)
-    bar = "#" * int(30 * done) + "-" * (30 - int(30 * done))
-    print(f"\r[{bar}] {runner.samples}/{max_samples} samples  {statistics['samples_per_s']:.0f} samples/s  "
-          f"r_D {statistics['disc_reward']:.3f}  r_v {statistics['r_v']:.3f}  episode {statistics['episode_seconds']:.2f} s  "
-          f"falls {statistics['fall_rate']:.2f}  KL {statistics['ppo/approx_kl']:.3f}  "
-          f"disc acc {0.5 * (statistics['gail/agent_accuracy'] + statistics['gail/expert_accuracy']):.2f}",
-          end="", file=sys.stderr, flush=True)
 
 
 def command_play(args) -> dict:
     from warp_regail.tools.play import play
 
+    say("play", f"loading the policy of {args.run_dir} and building its env")
     return play(args.run_dir, args.goals, args.seconds, args.out, skel=args.skel, bvh=args.bvh)
 
 
@@ -324,12 +337,14 @@ def command_export_policy(args) -> dict:
 def command_blender(args) -> dict:
     from warp_regail.tools.dcc import to_blender
 
+    say("blender", f"importing {args.usd} into Blender (its own python, .venv-blender)")
     return to_blender(args.usd, args.out)
 
 
 def command_render(args) -> dict:
     from warp_regail.tools.dcc import render
 
+    say("render", f"rendering {args.usd} with Blender's Cycles on the CPU")
     return render(args.usd, args.out, size=args.size, every=args.every, max_frames=args.frames, start=args.start,
                   samples=args.samples)
 
@@ -337,6 +352,7 @@ def command_render(args) -> dict:
 def command_eval(args) -> dict:
     from warp_regail.tools.play import evaluate
 
+    say("eval", f"loading the policy of {args.run_dir} and building {args.envs} envs")
     return evaluate(args.run_dir, args.envs, args.seconds, args.speed, args.direction_deg)
 
 
@@ -349,6 +365,7 @@ def command_plot(args) -> dict:
 def command_ship(args) -> dict:
     from warp_regail.tools.ship import ship
 
+    say("ship", f"loading the run in {args.run_dir}")
     return ship(args.run_dir, args.out)
 
 

@@ -3,6 +3,7 @@ learning a small task on our simulator."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -104,6 +105,9 @@ def test_main_command_logs_a_moving_learning_curve(tmp_path):
     rows = [json.loads(line) for line in open(run_dir / "metrics.jsonl")]
     assert len(rows) == 4 and report["usd"].endswith("rollout.usd") and os.path.exists(report["usd"])
     assert any(name.startswith("events.out.tfevents") for name in os.listdir(run_dir))
+    assert "train.py train: building 4 envs of humanoid" in result.stderr  # start-up says what it is doing
+    assert re.search(r"training: 100%.*\| 128/128 \[\d\d:\d\d<00:00, +[\d.]+ samples/s, r_D .*, disc acc", result.stderr)
+    assert re.search(r"play: 100%.*\| 300/300 \[", result.stderr) and "recording a 10 s rollout" in result.stderr
     for key in ("disc_reward", "r_v"):
         values = [row[key] for row in rows]
         assert all(np.isfinite(values)) and max(values) - min(values) > 1e-4

@@ -18,6 +18,7 @@ from ..learn.networks import ActorCritic
 from ..runner import CHECKPOINT, POLICY, make_env
 from ..sim.projectiles import throw_at
 from ..io.usd import Recorder
+from .progress import progress_bar
 from .script import read_goal_script
 
 # Fixed evaluation scenarios: target speed (m/s), direction of motion from the starting heading, facing relative to it (deg).
@@ -103,7 +104,7 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = 
     recorder = Recorder(env.character, frames, 1.0 / env.dt)
     q = np.zeros((frames, env.character.nq))
     observations, current, falls, pulling = env.observations(), {}, 0, None
-    for frame in range(frames):
+    for frame in progress_bar(range(frames), desc="play", unit=" frames"):
         t = frame * env.dt
         for goal in goals:
             if goal["t"] <= t:
@@ -133,13 +134,13 @@ def play(run_dir: str, goal_script: str, seconds: float, out: str, skel: bool = 
     return report
 
 
-def follow(env, actor_critic, seconds: float, speed, direction_deg, facing_deg=0.0) -> dict:
+def follow(env, actor_critic, seconds: float, speed, direction_deg, facing_deg=0.0, *, bar) -> dict:
     """One episode per env from a reference-state start with its goals held: `speed` (m/s) along
     `direction_deg` from the env's starting heading (0: straight ahead), facing `facing_deg` from that
     direction (numbers, or tensors of one value per env). An episode ends at its first fall, where the
     character stays: per env, the root's displacement until then over `seconds` along the target
     direction (Fig. 8's mean speed in the target direction) and its angle from that direction; the
-    mean facing, gaze and hand errors before the fall; whether it fell and when."""
+    mean facing, gaze and hand errors before the fall; whether it fell and when. `bar` (tqdm) counts the steps."""
     observations, n = env.reset(), env.settings.num_envs
     env.schedule.timer.fill_(1.0e9)  # the reset drew fresh timers: goals stay as set here
     start_facing = wp.to_torch(env.features.goals.facing)  # the first goals face the start heading (goals_from_state)
@@ -159,6 +160,7 @@ def follow(env, actor_critic, seconds: float, speed, direction_deg, facing_deg=0
         reach_error = (state[:, 7:10] - goal[:, 7:10]).norm(dim=1)
         errors += torch.stack([facing_error, gaze_error, reach_error], 1) * alive[:, None]
         steps += alive
+        bar.update()
     displacement = position - start
     along = (displacement * target).sum(1)
     across = target[:, 0] * displacement[:, 1] - target[:, 1] * displacement[:, 0]
@@ -193,18 +195,23 @@ def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 10.0, speed: flo
         raise InputError(f"--speed must be >= 0 m/s, got {speed}")
     _, env, actor_critic = load_run(run_dir, num_envs)
     report = {"run_dir": run_dir, "envs": num_envs, "seconds": seconds}
-    if speed is not None:
-        direction_deg = direction_deg or 0.0
-        report["goal"] = {"speed_m_s": speed, "direction_deg": direction_deg,
-                          **summary(follow(env, actor_critic, seconds, speed, direction_deg), speed)}
-        return report
-    (low, high), turn = env.schedule.current_ranges()
-    low = max(low, MIN_RATIO_SPEED)
-    generator = torch.Generator(device=env.torch_device).manual_seed(seed)
-    uniform = lambda a, b: a + (b - a) * torch.rand(num_envs, generator=generator, device=env.torch_device, dtype=torch.float64)
-    speeds, directions = uniform(low, max(low, high)), uniform(-math.degrees(turn), math.degrees(turn))
-    report["goals"] = {"speed_m_s": [round(low, 3), round(max(low, high), 3)], "turn_deg": round(math.degrees(turn), 1),
-                       **summary(follow(env, actor_critic, seconds, speeds, directions), speeds)}
-    report["scenarios"] = {name: summary(follow(env, actor_critic, seconds, speed, direction, facing), speed)
-                           for name, (speed, direction, facing) in SCENARIOS.items()}
+    episodes = 1 if speed is not None else 1 + len(SCENARIOS)  # one follow() each
+    with progress_bar(total=episodes * int(round(seconds / env.dt)), desc="eval", unit=" steps") as bar:
+        if speed is not None:
+            direction_deg = direction_deg or 0.0
+            report["goal"] = {"speed_m_s": speed, "direction_deg": direction_deg,
+                              **summary(follow(env, actor_critic, seconds, speed, direction_deg, bar=bar), speed)}
+            return report
+        (low, high), turn = env.schedule.current_ranges()
+        low = max(low, MIN_RATIO_SPEED)
+        generator = torch.Generator(device=env.torch_device).manual_seed(seed)
+        uniform = lambda a, b: a + (b - a) * torch.rand(num_envs, generator=generator, device=env.torch_device, dtype=torch.float64)
+        speeds, directions = uniform(low, max(low, high)), uniform(-math.degrees(turn), math.degrees(turn))
+        bar.set_postfix_str("goals")
+        report["goals"] = {"speed_m_s": [round(low, 3), round(max(low, high), 3)], "turn_deg": round(math.degrees(turn), 1),
+                           **summary(follow(env, actor_critic, seconds, speeds, directions, bar=bar), speeds)}
+        report["scenarios"] = {}
+        for name, (speed, direction, facing) in SCENARIOS.items():
+            bar.set_postfix_str(name)
+            report["scenarios"][name] = summary(follow(env, actor_critic, seconds, speed, direction, facing, bar=bar), speed)
     return report
