@@ -1,14 +1,14 @@
 # Humanoid walk: speed and direction goals (paper §5.1). Every value names its source:
-#   ReGAIL = the paper (../shared/paper/ReGAIL.txt, section given); IGE = IsaacGymEnvs HumanoidAMPPPO;
-#   ASE, MimicKit (amp_humanoid), ML-Agents (GAIL, Crawler/Walker examples): notes/learner.md, § given;
+#   ReGAIL = the paper (Boursin et al., MIG 2024, section given); IGE = IsaacGymEnvs HumanoidAMPPPO;
+#   ASE, MimicKit (amp_humanoid), ML-Agents (GAIL, Crawler/Walker examples): their public repositories;
 #   [inferred] = our choice where no source fixes the value (the reason follows).
 character: humanoid                 # ReGAIL §3: the humanoid of characters/humanoid.xml
 clip: ""                            # [inferred] "" = characters/humanoid_walk.json; train.py --clip FILE for another (DeepMimic, BVH, AMP, ours)
 seed: 0                             # [inferred] any fixed seed; a run is reproducible from it on the CPU
-device: cpu                         # DESIGN §6: torch on the CPU where there is no GPU; train.py --device
+device: cpu                         # torch on the CPU where there is no GPU; train.py --device
 
 env:
-  num_envs: 4096                    # IGE/ASE/MimicKit large run (learner.md §5.1); 32-64 for a CPU run (§5.2); train.py --envs
+  num_envs: 4096                    # IGE/ASE/MimicKit large run; a few dozen for a CPU run; train.py --envs
   control_hz: 30                    # IGE controlFrequencyInv 2 at 60 Hz, MimicKit control_freq 30 (§1.1, §1.3)
   episode_seconds: 10               # IGE 300 steps at 30 Hz, MimicKit episode_length 10 s (§1.1, §1.3)
   fixed_gains: false                # ReGAIL §3.1: the policy sets the PD gains; true = fixed-gain ablation (§6.1)
@@ -65,11 +65,11 @@ ppo:
   lam: 0.95                         # IGE tau, MimicKit, ML-Agents (§1.1, §1.3, §2.2)
   clip: 0.2                         # IGE e_clip, MimicKit, ML-Agents (§1.1, §1.3, §2.2)
   epochs: 5                         # MimicKit actor 5; IGE/ASE 6 (§1.3, §5.1)
-  num_minibatches: 8                # learner.md §5.1: minibatch 16384 of 4096 × 32 samples
+  num_minibatches: 8                # IGE/ASE: minibatch 16384 of 4096 × 32 samples
   value_clip: false                 # IGE clip_value False (§1.1)
   entropy_coef: 0.0                 # IGE, MimicKit action_entropy_weight 0 (§1.1, §1.3)
   bounds_coef: 10.0                 # IGE bounds_loss_coef, MimicKit action_bound_weight (§1.1, §1.3)
-  max_grad_norm: 1.0                # learner.md §5.1 (IGE grad_norm 1.0, there never applied)
+  max_grad_norm: 1.0                # IGE grad_norm 1.0 (there never applied)
   normalize_advantage: true         # IGE normalize_advantage, MimicKit (§1.1, §1.3)
   advantage_clip: 4.0               # MimicKit norm_adv_clip (§1.3)
   desired_kl: 0.01                  # rsl_rl adaptive schedule desired_kl 0.01 (issue 14: KL 4.2 without control)
@@ -78,7 +78,7 @@ ppo:
 
 gail:
   learning_rate: 5.0e-5             # IGE's effective discriminator rate, one Adam at 5e-5 (§1.1, §5.1)
-  steps_per_iteration: 16           # learner.md §5.1: about 2 epochs × 8 minibatches (MimicKit 16 × 2)
+  steps_per_iteration: 16           # about 2 epochs × 8 minibatches (MimicKit 16 × 2)
   minibatch_size: 4096              # IGE amp_minibatch_size (§1.1)
   grad_penalty: 5.0                 # IGE disc_grad_penalty, MimicKit (§1.1, §1.3); LowGP 0.2 for dynamic clips
   logit_reg: 0.01                   # MimicKit, ASE disc_logit_reg (§1.2, §1.3); IGE 0.05

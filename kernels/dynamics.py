@@ -8,7 +8,7 @@ angular velocity in the root frame, then Euler rates. Spatial vectors are (angul
 axes about the root origin (kernels/spatial.py). The columns of an Euler joint are its FK-transported
 axes; the axis k is carried by the parent's motion and by the joint's axes j < k, so its apparent
 derivative is (v_parent + Σ_{j<k} S_j qd_j) ×ₘ S_k, which adds Σ_{j<k} (S_j × S_k) qd_j qd_k to the bias
-acceleration (the term both public Warp solvers once missed, notes/physics.md §0.3).
+acceleration (the term both public Warp solvers once missed).
 
 Why θ h D: with the Coriolis and centrifugal forces explicit (θ = 0, MuJoCo's Euler), semi-implicit
 Euler gains energy at ~(h ω)² per step on fast-spinning links; servos at kp_max with kd = 0 and random

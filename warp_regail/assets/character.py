@@ -1,6 +1,6 @@
 """Characters: an MJCF subset -> links, Euler joints, limits, servo maxima, shapes and masses.
 
-The subset (DESIGN §3, README, "Bring your own character"): one free root body; per body one joint made
+The subset (README, "Bring your own character"): one free root body; per body one joint made
 of one, two or three `hinge`s (intrinsic Euler angles in file order, each about its own pivot) or a
 `ball` (read as three hinges x, y, z); passive joint damping and springs (stiffness
 towards springref); capsule, sphere and box geoms, and cylinders and ellipsoids (their exact MuJoCo

@@ -1,4 +1,4 @@
-"""USD export of clips and rollouts (notes/usd.md §4).
+"""USD export of clips and rollouts.
 
 `Recorder` buffers per-frame data on the simulator's device (one device copy per recorded channel
 and frame, no host transfer) and `Recorder.save` writes one stage at the end: binary crate for

@@ -1,7 +1,7 @@
 """GAIL discriminator on the discriminator observation (Φ + Δg for the agent, Φ(clip) with Δg = 0
 for the expert), its replay buffer of agent samples, the reward r_D, and the total reward.
 
-The loss is the AMP recipe of IsaacGymEnvs `amp_continuous.py` `_disc_loss` (notes/learner.md §1.1):
+The loss is the AMP recipe of IsaacGymEnvs `amp_continuous.py` `_disc_loss`:
 BCE on logits (agent 0, expert 1), a gradient penalty on expert samples, logit regularisation of
 the last layer and weight decay of all weights. The penalty is taken w.r.t. the normalised input,
 as IsaacGymEnvs and MimicKit do (gbionics/amp-rsl-rl PR #58 on that choice).

@@ -1,6 +1,6 @@
 """Policy, critic and discriminator MLPs, and the actor-critic pair with its observation normalisers.
 
-Initialisation (notes/learner.md §1): hidden layers keep torch's default; the policy's mean layer is
+Initialisation (IsaacGymEnvs AMP, ASE, MimicKit): hidden layers keep torch's default; the policy's mean layer is
 U(±mean_init_scale) (MimicKit `actor_init_output_scale` 0.01) so first actions sit at the middle of
 the action box; the discriminator's logit layer is U(±logit_init_scale) (IsaacGymEnvs
 `DISC_LOGIT_INIT_SCALE` 1.0); output biases are zero.

@@ -1,6 +1,6 @@
 """Running mean/variance observation normaliser (Chan et al.'s parallel update), on any torch device.
 
-Rules that keep constant features finite (notes/learner.md §3, ML-Agents' expert-only normaliser):
+Rules that keep constant features finite (ML-Agents' expert-only normaliser):
 - the standard deviation is floored at `min_std`, so a column that is constant in every update
   maps to exactly 0 (x = mean), never to ±inf;
 - the discriminator's normaliser is fitted to agent samples, optionally plus expert samples, never

@@ -1,5 +1,5 @@
 """Clipped PPO (Schulman et al. 2017) over a RolloutStorage, in the shape of CleanRL's
-ppo_continuous_action.py; settings and their sources: configs/*.yaml, notes/learner.md §5."""
+ppo_continuous_action.py; settings and their sources: configs/*.yaml."""
 
 from __future__ import annotations
 
