@@ -606,7 +606,9 @@ def fail(prog: str, error: Exception, as_json: bool, status: int) -> int:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     try:
-        args = build_parser().parse_args(argv)
+        args, unknown = build_parser().parse_known_args(argv)
+        if unknown:  # named by the subcommand, as its other errors are
+            raise UsageError(f"train.py {args.command}", f"unrecognized arguments: {' '.join(unknown)}")
     except UsageError as error:
         return fail(error.prog, error, "--json" in argv, 2)
     from warp_regail.errors import USER_ERRORS

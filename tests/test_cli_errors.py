@@ -27,6 +27,7 @@ CASES = [
     ("train --envs two", 2, "--envs: must be a whole number, got 'two'"),
     ("train --max-samples 0", 2, "argument --max-samples: must be at least 1, got 0"),
     ("train --max-samples -5", 2, "argument --max-samples: must be at least 1"),
+    ("train --seconds 5", 2, "unrecognized arguments: --seconds"),
     ("train --device tpu", 2, "argument --device: invalid choice: 'tpu'"),
     ("train --run-dir FILE", 1, "--run-dir FILE: it is a file, not a directory"),
     ("train --run-dir FILE/sub", 1, "FILE is a file, not a directory"),
