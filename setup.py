@@ -1,6 +1,6 @@
 from setuptools import find_packages, setup
 
-# On a machine without a GPU, install torch first from its CPU index (README, "Install"): a plain
+# On a machine without a GPU, install torch first from its CPU index (README, top): a plain
 # `pip install` of this package pulls the CUDA build of torch (several GB).
 # kernels/ and characters/ sit at the top level (the design card) but install inside warp_regail.
 setup(

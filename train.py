@@ -286,6 +286,10 @@ def command_train(args) -> dict:
             overrides.append(f"env.num_envs={args.envs}")
         config = load_config(args.config, overrides)
         run_dir = args.run_dir or os.path.join("runs", f"{os.path.splitext(os.path.basename(config.character))[0]}_{config.task.name}")
+    for name in ("env.num_envs", "train.rollout_steps", "train.max_samples", "train.checkpoint_every"):  # counts an override may set
+        value = getattr(getattr(config, name.split(".")[0]), name.split(".")[1])
+        if value < 1:
+            raise _input_error(f"config {name} must be at least 1, got {value}")
     if config.device == "cpu":
         torch.set_num_threads(max(1, min(4, os.cpu_count() or 1)))
     say("train", f"building {config.env.num_envs} envs of {os.path.basename(config.character)} on {config.device} "

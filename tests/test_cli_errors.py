@@ -36,6 +36,8 @@ CASES = [
     ("train --resume EMPTY", 1, "--resume EMPTY: not a training run directory (checkpoint.pt is missing)"),
     ("train --resume RUN --envs 4", 1, "--envs cannot be changed"),
     ("train ppo.learning_rate", 1, "config override 'ppo.learning_rate' is not key=value"),
+    ("train env.num_envs=0", 1, "config env.num_envs must be at least 1, got 0"),
+    ("train train.max_samples=-5", 1, "config train.max_samples must be at least 1, got -5"),
     ("eval --run-dir RUN --envs 0", 2, "argument --envs: must be at least 1, got 0"),
     ("eval --run-dir RUN --seconds -1", 2, "argument --seconds: must be positive, got -1"),
     ("eval --run-dir RUN --seconds nan", 2, "argument --seconds: must be positive, got nan"),
@@ -99,8 +101,10 @@ def test_bad_input_is_one_line_and_writes_nothing(places, arguments, status, mes
                             cwd=places)
     lines = [line for line in result.stderr.splitlines() if not line.startswith("Warp CUDA warning")]  # warp's, on GPU-less hosts
     assert result.returncode == status, result.stderr
-    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
-    assert lines[0].startswith(f"train.py {command}: error: ") and message in lines[0], lines[0]
+    # one error line, last; before it at most our own start-up lines (a config value is checked after torch loads)
+    assert "Traceback" not in result.stderr and all(line.startswith(f"train.py {command}: ") for line in lines), result.stderr
+    assert [line for line in lines if ": error: " in line] == lines[-1:], result.stderr
+    assert lines[-1].startswith(f"train.py {command}: error: ") and message in lines[-1], lines[-1]
     assert tree(places) == before  # no run dir, no output file, no probe left behind
 
 
@@ -109,7 +113,7 @@ def test_with_json_the_error_is_also_the_last_stdout_line(places, monkeypatch, c
     monkeypatch.chdir(places)  # in-process main(): the same code path as above, without a second interpreter per case
     assert cli.main(arguments.split() + ["--json"]) == status
     captured = capsys.readouterr()
-    error = captured.err.strip().split(": error: ", 1)[1]
+    error = captured.err.strip().splitlines()[-1].split(": error: ", 1)[1]
     assert message in error and json.loads(captured.out.strip().splitlines()[-1]) == {"error": error, "problems": [error]}
 
 
