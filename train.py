@@ -123,7 +123,8 @@ def number(kind, minimum=None, above=None, maximum=None):
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be {'a whole' if kind is int else 'a'} number, got {text!r}") from None
         if not math.isfinite(value) or (minimum is not None and value < minimum) or (above is not None and value <= above):
-            bound = f"at least {minimum}" if minimum is not None else "positive" if above == 0 else f"more than {above}"
+            bound = (f"at least {minimum}" if minimum is not None else "positive" if above == 0 else
+                     f"more than {above}" if above is not None else "a finite number")
             raise argparse.ArgumentTypeError(f"must be {bound}, got {text}")
         if maximum is not None and value > maximum:
             raise argparse.ArgumentTypeError(f"must be at most {maximum}, got {text}")
@@ -239,8 +240,31 @@ def check_export(args):
     check_writable_file("--out", args.out, USD_EXTENSIONS)
 
 
-# warp_regail.io.usd.EXTENSIONS and warp_regail.runner.CHECKPOINT and POLICY, named here to check paths before importing warp or torch
+def check_eval(args):
+    check_run("--run-dir", args.run_dir, shipped=True)
+    if args.speed is None and args.direction_deg is not None:
+        raise _input_error("--direction-deg needs --speed (a fixed goal is a speed and a direction)")
+
+
+def check_plot(args):
+    from warp_regail.tools.plot import read_metrics
+
+    read_metrics(args.run_dir)
+    check_writable_file("--out", args.out)
+
+
+def check_ship(args):
+    check_run("--run-dir", args.run_dir)
+    check_writable_directory("--out", args.out)
+    if os.path.isdir(args.out) and set(os.listdir(args.out)) - set(SHIPPED_FILES):
+        raise _input_error(f"--out {args.out}: exists and holds other files than a shipped policy's "
+                           f"({', '.join(SHIPPED_FILES)}); choose a new directory")
+
+
+# warp_regail.io.usd.EXTENSIONS, warp_regail.runner.CHECKPOINT and POLICY, warp_regail.tools.ship.FILES: named here to
+# check paths before importing warp or torch
 USD_EXTENSIONS, CHECKPOINT, POLICY = (".usd", ".usdc", ".usda"), "checkpoint.pt", "policy.pt"
+SHIPPED_FILES = (POLICY, "config.yaml", "README.md")
 
 
 CONFIG_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "configs")
@@ -532,19 +556,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--speed", type=number(float, minimum=0), help="one fixed goal speed (m/s) instead of random goals and the scenarios")
     evaluation.add_argument("--direction-deg", type=number(float), help="the fixed goal's direction from the starting heading (default 0)")
     evaluation.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    evaluation.set_defaults(run=command_eval, check=lambda args: check_run("--run-dir", args.run_dir, shipped=True))
+    evaluation.set_defaults(run=command_eval, check=check_eval)
 
     plot = commands.add_parser("plot", help="draw a run's learning curves (metrics.jsonl) against samples")
     plot.add_argument("--run-dir", required=True)
     plot.add_argument("--out", required=True, help="output image, e.g. curves.png")
     plot.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    plot.set_defaults(run=command_plot)
+    plot.set_defaults(run=command_plot, check=check_plot)
 
     shipping = commands.add_parser("ship", help="write a run's policy, normalisers and config as a small directory for play and eval")
     shipping.add_argument("--run-dir", required=True, help="the training run (its checkpoint.pt and config.yaml)")
     shipping.add_argument("--out", required=True, help="the directory to write, e.g. pretrained/humanoid_walk")
     shipping.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    shipping.set_defaults(run=command_ship)
+    shipping.set_defaults(run=command_ship, check=check_ship)
 
     validate = commands.add_parser("validate", help="compare our FK, H, C and accelerations with MuJoCo on a character")
     validate.add_argument("--character", required=True, help="bundled character name or MJCF file")

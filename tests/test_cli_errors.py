@@ -20,7 +20,7 @@ GOALS = {"speed.json": '[{"t": 0, "speed": "fast"}]', "negative.json": '[{"t": -
          "ok.json": '[{"t": 0, "speed": 1.0}]'}
 
 # (arguments, exit status, text the one-line error must hold); FILE is an existing file, RUN a
-# directory with an (empty) config.yaml and checkpoint.pt, EMPTY an empty directory
+# directory with an (empty) config.yaml and checkpoint.pt and a one-row metrics.jsonl, EMPTY an empty directory
 CASES = [
     ("train --envs 0", 2, "argument --envs: must be at least 1, got 0"),
     ("train --envs -5", 2, "argument --envs: must be at least 1, got -5"),
@@ -42,6 +42,18 @@ CASES = [
     ("eval --run-dir RUN --seconds -1", 2, "argument --seconds: must be positive, got -1"),
     ("eval --run-dir RUN --seconds nan", 2, "argument --seconds: must be positive, got nan"),
     ("eval --run-dir EMPTY", 1, "--run-dir EMPTY: neither a training run nor a shipped policy"),
+    ("eval --run-dir RUN --speed -1", 2, "argument --speed: must be at least 0, got -1"),
+    ("eval --run-dir RUN --speed fast", 2, "argument --speed: must be a number, got 'fast'"),
+    ("eval --run-dir RUN --speed 1 --direction-deg inf", 2, "argument --direction-deg: must be a finite number, got inf"),
+    ("eval --run-dir RUN --direction-deg 30", 1, "--direction-deg needs --speed"),
+    ("plot --run-dir EMPTY --out c.png", 1, "EMPTY: no metrics.jsonl there"),
+    ("plot --run-dir RUN --out FILE/c.png", 1, "--out FILE/c.png: cannot write there (Not a directory)"),
+    ("plot --run-dir RUN --out EMPTY", 1, "--out EMPTY: is a directory"),
+    ("plot --run-dir RUN --out c.xyz", 1, "c.xyz: must end in an image format matplotlib writes (.avif, .eps"),
+    ("plot --run-dir RUN --out curves", 1, "curves: must end in an image format matplotlib writes"),
+    ("ship --run-dir EMPTY --out shipped", 1, "--run-dir EMPTY: not a training run directory (checkpoint.pt is missing)"),
+    ("ship --run-dir RUN --out RUN", 1, "--out RUN: exists and holds other files than a shipped policy's"),
+    ("ship --run-dir RUN --out FILE", 1, "--out FILE: it is a file, not a directory"),
     ("play --run-dir RUN --goals EMPTY/ok.json --out x.usd --seconds 0", 2, "argument --seconds: must be positive, got 0"),
     ("play --run-dir RUN --goals EMPTY/speed.json --out x.usd", 1, "goal 0: 'speed' must be a number >= 0, got 'fast'"),
     ("play --run-dir RUN --goals EMPTY/bool.json --out x.usd", 1, "goal 0: 'speed' must be a number >= 0, got True"),
@@ -86,6 +98,7 @@ def places(tmp_path):
     (tmp_path / "RUN").mkdir()
     for name in ("config.yaml", "checkpoint.pt"):
         (tmp_path / "RUN" / name).write_text("")
+    (tmp_path / "RUN" / "metrics.jsonl").write_text('{"iteration": 1, "samples": 64, "r_v": 0.1}\n')
     return tmp_path
 
 
@@ -120,8 +133,10 @@ def test_with_json_the_error_is_also_the_last_stdout_line(places, monkeypatch, c
 def test_the_command_line_names_the_package_constants_it_checks_against():
     from warp_regail.io.usd import EXTENSIONS
     from warp_regail.runner import CHECKPOINT, POLICY
+    from warp_regail.tools.ship import FILES
 
     assert set(cli.USD_EXTENSIONS) == set(EXTENSIONS) and (cli.CHECKPOINT, cli.POLICY) == (CHECKPOINT, POLICY)
+    assert set(cli.SHIPPED_FILES) == set(FILES)
 
 
 def test_a_corrupt_checkpoint_is_named_without_torch_advice(tmp_path):

@@ -8,7 +8,7 @@ import torch
 from test_cli import train
 from test_training import CONFIG, SMALL
 from warp_regail.config import load_config
-from warp_regail.runner import CHECKPOINT, Runner
+from warp_regail.runner import Runner
 from warp_regail.tools.play import evaluate, load_run, play
 
 
@@ -49,20 +49,3 @@ def test_a_policy_at_the_default_network_sizes_ships_under_10_mb(tmp_path):
     report = ship(run_dir, shipped)
     weights = 4 * sum(p.numel() for p in runner.actor_critic.parameters())  # float32 policy and critic, 512 × 3 and 1024 × 512
     assert weights < report["bytes"] == sum(os.path.getsize(shipped / f) for f in os.listdir(shipped)) < 10e6
-
-
-def test_ship_errors_are_one_line(tmp_path):
-    result = train("ship", "--run-dir", str(tmp_path / "nothing"), "--out", str(tmp_path / "out"))
-    assert result.returncode == 1 and f"not a training run directory ({CHECKPOINT} is missing)" in result.stderr
-    assert "Traceback" not in result.stderr and not (tmp_path / "out").exists()
-    occupied = tmp_path / "occupied"
-    occupied.mkdir()
-    (occupied / CHECKPOINT).write_bytes(b"")
-    result = train("ship", "--run-dir", str(occupied), "--out", str(occupied))
-    assert result.returncode == 1 and "holds other files" in result.stderr
-    result = train("eval", "--run-dir", str(tmp_path / "nothing"))
-    assert result.returncode == 1 and "neither a training run nor a shipped policy" in result.stderr
-    for args, message in ((("--direction-deg", "30"), "--direction-deg needs --speed"), (("--speed", "-1"), "--speed must be >= 0"),
-                          (("--seconds", "0"), "--seconds must be positive")):
-        result = train("eval", "--run-dir", str(tmp_path / "nothing"), *args)
-        assert result.returncode == 1 and message in result.stderr and "Traceback" not in result.stderr, result.stderr

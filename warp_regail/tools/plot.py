@@ -56,11 +56,15 @@ def plot(run_dir: str, out: str) -> dict:
 
     matplotlib.use("Agg")
     from matplotlib import pyplot
+    from matplotlib.backend_bases import FigureCanvasBase
 
     rows = read_metrics(run_dir)
     directory = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(directory):
         raise InputError(f"{out}: the directory {directory} does not exist")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if os.path.splitext(out)[1][1:].lower() not in formats:  # matplotlib would raise, or add .png to a bare name
+        raise InputError(f"{out}: must end in an image format matplotlib writes ({', '.join('.' + f for f in sorted(formats))})")
     panels = [(title, scale, [key for key in keys if any(key in row for row in rows)]) for title, scale, keys in PANELS]
     panels = [panel for panel in panels if panel[2]]
     if not panels:
