@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 
 import torch
 
@@ -9,7 +10,7 @@ from test_cli import train
 from test_training import CONFIG, SMALL
 from warp_regail.config import load_config
 from warp_regail.runner import Runner
-from warp_regail.tools.play import evaluate, load_run, play
+from warp_regail.tools.play import load_run, play
 
 
 def ship(run_dir, out):
@@ -33,7 +34,13 @@ def test_a_shipped_policy_acts_plays_and_evaluates_as_its_run(tmp_path):
     observations = env.observations()
     assert torch.equal(ours.mean_action(observations), theirs.mean_action(observations))
     assert not torch.equal(ours.mean_action(observations), ours.mean_action({"policy": observations["policy"] + 1.0}))
-    metrics = [evaluate(str(d), 2, 1.0, speed=1.0, direction_deg=30.0)["goal"] for d in (run_dir, shipped)]
+    metrics = []
+    for d in (run_dir, shipped):
+        result = train("eval", "--run-dir", str(d), "--envs", "2", "--seconds", "1", "--speed", "1", "--direction-deg", "30", "--json")
+        assert result.returncode == 0, result.stderr
+        assert f"train.py eval: loading the policy of {d}" in result.stderr  # not silent while it builds
+        assert re.search(r"eval: 100%.*\| 30/30 \[", result.stderr)  # a bar over the episode's 30 control steps
+        metrics.append(json.loads(result.stdout.strip().splitlines()[-1])["goal"])
     assert metrics[0] == metrics[1] and 0 <= metrics[0]["fall_fraction"] <= 1
     script = os.path.join(os.path.dirname(CONFIG), "goals_demo.json")
     for d in (run_dir, shipped):
