@@ -234,10 +234,23 @@ def check_play(args):
     check_run("--run-dir", args.run_dir, shipped=True)
     read_goal_script(args.goals)
     check_writable_file("--out", args.out, USD_EXTENSIONS)
+    if args.bvh is not None:
+        check_writable_file("--bvh", args.bvh, (".bvh",))
 
 
 def check_export(args):
     check_writable_file("--out", args.out, USD_EXTENSIONS)
+
+
+def check_export_policy(args):
+    check_writable_file("--out", args.out, (".onnx",))
+    check_run("--run-dir", args.run_dir, shipped=True)
+
+
+def check_blender_output(args):
+    """The output can be written (its format is the Blender tools' to check); the run takes minutes."""
+    if args.out is not None:
+        check_writable_file("--out", args.out)
 
 
 def check_eval(args):
@@ -530,24 +543,24 @@ def build_parser() -> argparse.ArgumentParser:
     export_policy.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")
     export_policy.add_argument("--out", required=True, help="output .onnx (docs/policy-onnx.md)")
     export_policy.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    export_policy.set_defaults(run=command_export_policy)
+    export_policy.set_defaults(run=command_export_policy, check=check_export_policy)
 
     blender = commands.add_parser("blender", help="a .blend of a USD file: stage frame rate and range, ground, sun, following camera")
     blender.add_argument("usd", help="a USD file of export or play")
     blender.add_argument("--out", help="output .blend (default: beside the USD file)")
     blender.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    blender.set_defaults(run=command_blender)
+    blender.set_defaults(run=command_blender, check=check_blender_output)
 
     preview = commands.add_parser("render", help="a preview of a USD file (Blender's Cycles on the CPU) as .png, .gif or .mp4")
     preview.add_argument("usd", help="a USD file of export or play")
     preview.add_argument("--out", required=True, help="output .png (one frame), .gif or .mp4")
-    preview.add_argument("--size", type=int, nargs=2, default=[320, 240], metavar=("WIDTH", "HEIGHT"))
-    preview.add_argument("--every", type=int, default=1, help="render every N-th frame (default 1)")
-    preview.add_argument("--frames", type=int, help="at most this many frames (default: to the end)")
+    preview.add_argument("--size", type=number(int, minimum=16), nargs=2, default=[320, 240], metavar=("WIDTH", "HEIGHT"))
+    preview.add_argument("--every", type=POSITIVE_INT, default=1, help="render every N-th frame (default 1)")
+    preview.add_argument("--frames", type=POSITIVE_INT, help="at most this many frames (default: to the end)")
     preview.add_argument("--start", type=int, help="first frame (default: the stage's start)")
-    preview.add_argument("--samples", type=int, default=16, help="Cycles samples per pixel (default 16)")
+    preview.add_argument("--samples", type=POSITIVE_INT, default=16, help="Cycles samples per pixel (default 16)")
     preview.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    preview.set_defaults(run=command_render)
+    preview.set_defaults(run=command_render, check=check_blender_output)
 
     evaluation = commands.add_parser("eval", help="measure a trained policy: speed ratio (Fig. 8), direction error, falls")
     evaluation.add_argument("--run-dir", required=True, help="a training run or a shipped policy (train.py ship)")

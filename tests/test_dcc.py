@@ -175,8 +175,6 @@ def one_line_error(capsys, argv, words):
     (["blender", "{tmp}/other.usda"], "not a warp_regail USD file"),
     (["blender", "{tmp}/garbage.usd"], "not a USD file USD can open"),
     (["render", "{usd}", "--out", "{tmp}/x.jpg"], "must end in .png, .gif, .mp4"),
-    (["render", "{usd}", "--out", "{tmp}/x.png", "--size", "8", "8"], "at least 16 pixels"),
-    (["render", "{usd}", "--out", "{tmp}/x.gif", "--every", "0"], "must be positive"),
     (["render", "{usd}", "--out", "{tmp}/x.mp4", "--size", "65", "48"], "even width and height"),
     (["render", "{usd}", "--out", "{tmp}/x.png", "--start", "64"], "outside the stage's frames 0..63"),
 ])

@@ -88,7 +88,7 @@ def test_simulator_driven_by_onnx_reproduces_the_torch_rollout(tmp_path):
     assert np.abs(rollouts[1] - rollouts[0]).max() <= 1e-4
 
 
-@pytest.mark.parametrize("out, words", [("policy.pt", "must end in .onnx"), ("missing/policy.onnx", "does not exist")])
+@pytest.mark.parametrize("out, words", [("policy.pt", "must end in .onnx"), ("missing/policy.onnx", "cannot write there (No such file or directory)")])
 def test_bad_output_path_gives_a_one_line_error(tmp_path, capsys, out, words):
     from train import main
 
