@@ -242,6 +242,13 @@ def check_export(args):
     check_writable_file("--out", args.out, USD_EXTENSIONS)
 
 
+def check_convert(args):
+    check_device(args.device)
+    if not os.path.isfile(args.character):
+        raise _input_error(f"--character {args.character}: no such file")
+    check_writable_file("--out", args.out)
+
+
 def check_export_policy(args):
     check_writable_file("--out", args.out, (".onnx",))
     check_run("--run-dir", args.run_dir, shipped=True)
@@ -490,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
         command.add_argument("--format", choices=["native", "deepmimic", "bvh", "amp"], help="clip format (default: from the content)")
         command.add_argument("--joint-map", help="JSON file mapping the clip's joint names to ours (DeepMimic, BVH, AMP)")
         command.add_argument("--skeleton", help="DeepMimic: the clip's character file (default: the humanoid3d layout)")
-        command.add_argument("--units", type=float, default=0.01, help="BVH: metres per file unit (default 0.01, centimetres)")
+        command.add_argument("--units", type=POSITIVE_FLOAT, default=0.01, help="BVH: metres per file unit (default 0.01, centimetres)")
         command.add_argument("--up", default="y", help="BVH: the file's up axis, e.g. y, z, -z (default y)")
         command.add_argument("--forward", default="z", help="BVH: the axis its character faces at rest (default z)")
         command.add_argument("--loop", action="store_true", help="BVH, AMP: the frames are one open cycle")
@@ -498,8 +505,8 @@ def build_parser() -> argparse.ArgumentParser:
                              help="imports: z = 0 at the clip's lowest foot point (default), at the lower foot in "
                                   "every frame (feet: a walk's mocap feet that hover or dig in), or the file's heights")
         command.add_argument("--no-blend", action="store_true", help="imports: keep a loop's seam as the file has it")
-        command.add_argument("--stance-height", type=float, help="stance check: foot height in m (default: 0.02 scaled with speed)")
-        command.add_argument("--stance-speed", type=float, help="stance check: foot speed in m/s (default: 0.1 scaled with speed, fps)")
+        command.add_argument("--stance-height", type=POSITIVE_FLOAT, help="stance check: foot height in m (default: 0.02 scaled with speed)")
+        command.add_argument("--stance-speed", type=POSITIVE_FLOAT, help="stance check: foot speed in m/s (default: 0.1 scaled with speed, fps)")
         command.add_argument("--strict", action="store_true", help="warnings (seam, stance, alternation) fail too")
         command.add_argument("--json", action="store_true", help="print one JSON object as the last line")
 
@@ -594,9 +601,9 @@ def build_parser() -> argparse.ArgumentParser:
     conversion = commands.add_parser("convert", help="write a public MJCF in our subset (both our loader and MuJoCo load it)")
     conversion.add_argument("--character", required=True, help="the MJCF file to convert")
     conversion.add_argument("--out", required=True, help="the MJCF file to write")
-    conversion.add_argument("--kp-max", type=float, help="servo stiffness max (N·m/rad) of DOFs the file gives no position servo")
-    conversion.add_argument("--kd-max", type=float, help="servo damping max (N·m·s/rad) of those DOFs")
-    conversion.add_argument("--torque-max", type=float, help="torque limit (N·m) of DOFs the file gives none")
+    conversion.add_argument("--kp-max", type=POSITIVE_FLOAT, help="servo stiffness max (N·m/rad) of DOFs the file gives no position servo")
+    conversion.add_argument("--kd-max", type=POSITIVE_FLOAT, help="servo damping max (N·m·s/rad) of those DOFs")
+    conversion.add_argument("--torque-max", type=POSITIVE_FLOAT, help="torque limit (N·m) of DOFs the file gives none")
     conversion.add_argument("--springs-as-servos", action="store_true",
                             help="joint stiffness/damping are PD gains (Isaac Gym files): make them servo maxima, not springs")
     conversion.add_argument("--feet", nargs="+", help="foot links (default: inferred from the rest pose)")
@@ -604,7 +611,7 @@ def build_parser() -> argparse.ArgumentParser:
     conversion.add_argument("--head", help="head link (default: inferred)")
     conversion.add_argument("--device", default=None, help="cpu or cuda (the rest-overlap check)")
     conversion.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    conversion.set_defaults(run=command_convert)
+    conversion.set_defaults(run=command_convert, check=check_convert)
 
     stress_test = commands.add_parser("stress", help="random targets and gains on a character: NaN envs, penetration, limits")
     stress_test.add_argument("--character", required=True, help="bundled character name or MJCF file")
