@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
+from .distributed import average_, average_gradients_
 from .networks import Discriminator, NetworkConfig
 from .normalizer import Normalizer, NormalizerConfig
 
@@ -124,6 +125,21 @@ class GAIL:
                                       (expert_logits > 0).float().mean(), agent_logits.mean(), expert_logits.mean()])
         return loss, statistics
 
+    def step(self, negatives: torch.Tensor, positives: torch.Tensor) -> torch.Tensor:
+        """One Adam step on normalised agent and expert minibatches, every rank's in a multi-process
+        run; a step whose minibatches the discriminator already classifies above max_accuracy is
+        skipped (rate 0, on the device). Returns the step's statistics (STATISTICS)."""
+        c = self.config
+        loss, statistics = self.loss(negatives, positives)
+        average_(statistics)  # every rank skips the same steps
+        winning = 0.5 * (statistics[3] + statistics[4]) > c.max_accuracy
+        self.optimizer.param_groups[0]["lr"].fill_(c.learning_rate).masked_fill_(winning, 0.0)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        average_gradients_(self.discriminator.parameters())
+        self.optimizer.step()
+        return torch.cat([statistics, (~winning).float()[None]])
+
     def update(self, agent: torch.Tensor, expert: torch.Tensor) -> dict:
         """Fit the normaliser, take `steps_per_iteration` Adam steps, then push agent samples into the replay.
         `agent`: raw discriminator observations of this rollout (M, size); `expert`: raw expert
@@ -138,14 +154,7 @@ class GAIL:
             if self.replay.count:
                 negatives = torch.cat([negatives, self.normalizer(self.replay.sample(c.minibatch_size))])
             positives = expert_normalized[torch.randint(0, expert.shape[0], (c.minibatch_size,), device=device)]
-            loss, step_statistics = self.loss(negatives, positives)
-            winning = 0.5 * (step_statistics[3] + step_statistics[4]) > c.max_accuracy
-            self.optimizer.param_groups[0]["lr"].fill_(c.learning_rate).masked_fill_(winning, 0.0)
-            step_statistics = torch.cat([step_statistics, (~winning).float()[None]])
-            self.optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            self.optimizer.step()
-            statistics.append(step_statistics)
+            statistics.append(self.step(negatives, positives))
         if self.replay.count == self.replay.capacity:
             agent = agent[torch.randperm(agent.shape[0], device=device)[: c.replay_samples_per_iteration]]
         self.replay.push(agent)

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from .distributed import moments
+
 
 @dataclass
 class NormalizerConfig:
@@ -39,11 +41,9 @@ class Normalizer(nn.Module):
 
     @torch.no_grad()
     def update(self, x: torch.Tensor):
-        """Merge a batch (..., size) into the statistics; no host synchronisation."""
-        x = x.reshape(-1, self.mean.shape[0]).to(torch.float64)
-        n = x.shape[0]
-        batch_mean = x.mean(0)
-        batch_var = x.var(0, unbiased=False)
+        """Merge a batch (..., size) into the statistics, every rank's batch in a multi-process run;
+        no host synchronisation."""
+        n, batch_mean, batch_var = moments(x.reshape(-1, self.mean.shape[0]).to(torch.float64))
         total = self.count + n
         delta = batch_mean - self.mean
         mean = self.mean + delta * (n / total)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
+from .distributed import average_, average_gradients_, mean_std
 from .networks import ActorCritic
 from .storage import RolloutStorage
 
@@ -75,7 +76,8 @@ class PPO:
         value_normalizer.update(storage.returns)
         if c.normalize_advantage:  # in place: the raw advantages are not needed once returns exist
             a = storage.advantages
-            a.copy_(((a - a.mean()) / (a.std() + 1e-8)).clamp(-c.advantage_clip, c.advantage_clip))
+            mean, std = mean_std(a)  # over every rank's rollout
+            a.copy_(((a - mean) / (std + 1e-8)).clamp(-c.advantage_clip, c.advantage_clip))
         moving = torch.ones((), dtype=torch.bool, device=storage.rewards.device)
         statistics = []
         for _ in range(c.epochs):
@@ -85,6 +87,7 @@ class PPO:
                 ratio = log_ratio.exp()
                 with torch.no_grad():  # rsl_rl's schedule on the KL this minibatch has drifted so far, then the stop
                     approx_kl = ((ratio - 1) - log_ratio).mean()  # the low-variance estimator (Schulman's blog)
+                    average_(approx_kl)  # every rank takes the same rate and stop decisions
                     clip_fraction = ((ratio - 1).abs() > c.clip).float().mean()
                     factor = torch.where(approx_kl > 2 * c.desired_kl, 1 / RATE_FACTOR,
                                          torch.where(approx_kl < c.desired_kl / 2, RATE_FACTOR, 1.0))
@@ -110,6 +113,7 @@ class PPO:
 
                 self.optimizer.zero_grad(set_to_none=True)
                 loss.backward()
+                average_gradients_(self.actor_critic.parameters())
                 # clipped per network so a large value gradient cannot shrink the policy's step
                 torch.nn.utils.clip_grad_norm_(policy.parameters(), c.max_grad_norm)
                 torch.nn.utils.clip_grad_norm_(critic.parameters(), c.max_grad_norm)
@@ -119,4 +123,5 @@ class PPO:
         values, returns = storage.values.flatten(), storage.returns.flatten()
         explained = 1 - (returns - values).var() / returns.var().clamp_min(1e-8)  # of the values the rollout acted with
         summary = torch.cat([torch.stack(statistics).mean(0), torch.stack([explained, self.learning_rate.float()])])
+        average_(summary)  # means over ranks, whichever rank logs them
         return dict(zip(STATISTICS + ("explained_variance", "learning_rate"), summary.tolist()))
