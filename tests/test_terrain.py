@@ -25,6 +25,15 @@ def test_perlin_terrain_reaches_twenty_degree_slopes_and_wraps(device):
     assert np.abs(heights[:, 0] - heights[:, -1]).max() <= 1.05 * inside
 
 
+def test_blocks_of_envs_stand_where_one_block_of_them_all_would():
+    """A rank's share of the envs (first_env) gets those envs' spots on the field, not the first ones again."""
+    config = TerrainConfig(kind="perlin", seed=2)
+    whole = Terrain(config, 6, "cpu").offsets.numpy()
+    blocks = np.concatenate([Terrain(config, 3, "cpu", first_env=first).offsets.numpy() for first in (0, 3)])
+    assert np.array_equal(blocks, whole)
+    assert len({tuple(row) for row in whole}) == 6
+
+
 def test_heightfield_surface_is_the_triangle_plane_and_flat_is_the_plane(device):
     terrain = Terrain(TerrainConfig(kind="perlin", seed=5, size_m=8.0, cell_m=0.5), 1, device)
     rng = np.random.default_rng(0)

@@ -33,7 +33,9 @@ class TerrainConfig:
 
 
 class Terrain:
-    def __init__(self, config: TerrainConfig, num_envs: int, device: str | None = None):
+    def __init__(self, config: TerrainConfig, num_envs: int, device: str | None = None, first_env: int = 0):
+        """`first_env`: the index of this block's first env in a run of several blocks (a rank's
+        share of the envs), so that the blocks together stand where one block of them all would."""
         self.config = config
         self.device = str(wp.get_device(device))
         cells = int(round(config.size_m / config.cell_m))
@@ -45,7 +47,8 @@ class Terrain:
                       inputs=[config.seed, config.amplitude_m, periods, config.octaves, config.persistence],
                       outputs=[self.heights], device=self.device)
         rng = np.random.default_rng(config.seed)
-        offsets = rng.uniform(0.0, cells * config.cell_m, (num_envs, 2)) if config.kind == "perlin" else np.zeros((num_envs, 2))
+        offsets = (rng.uniform(0.0, cells * config.cell_m, (first_env + num_envs, 2))[first_env:] if config.kind == "perlin"
+                   else np.zeros((num_envs, 2)))
         self.offsets = wp.array(offsets.astype(np.float32), dtype=wp.vec2, device=self.device)
 
     def surface(self, points: np.ndarray, per_env: bool = True) -> tuple:

@@ -41,6 +41,7 @@ class EnvSettings:
     fall_penalty: float = 1.0
     timestep: float = 1.0 / 240.0
     projectiles: int = 0  # cubes per env for play's throws (Simulator.set_projectiles)
+    first_env: int = 0  # index of the first env in the run when these are one rank's share (terrain spots)
 
 
 def action_layout(character: Character, fixed_gains: bool) -> tuple:
@@ -63,7 +64,7 @@ class Env:
         substeps = max(1, round(1.0 / (settings.control_hz * settings.timestep)))
         self.dt = substeps * settings.timestep
         terrain_config = settings.terrain or TerrainConfig()
-        self.terrain = Terrain(terrain_config, n, device)
+        self.terrain = Terrain(terrain_config, n, device, settings.first_env)
         # Flat ground is the plane z = 0; rough ground the heightfield (the two agree exactly when flat).
         self.sim = Simulator(character, n, device, timestep=settings.timestep, substeps=substeps, fixed_gains=settings.fixed_gains,
                              contacts=True, terrain=self.terrain if terrain_config.kind != "flat" else None,
