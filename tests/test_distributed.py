@@ -1,6 +1,6 @@
 """Multi-process training on the CPU (gloo, 2 ranks forked from the test): the all-reduced gradients
-of PPO and the discriminator are one process's on the concatenated batch, and normalisers merge
-every rank's samples."""
+of PPO and the discriminator are one process's on the concatenated batch, normalisers merge every
+rank's samples, and a 2-rank run resumes bit for bit."""
 
 import io
 import multiprocessing
@@ -11,9 +11,11 @@ import traceback
 import pytest
 import torch
 
-from test_training import CONFIG, SMALL
+from test_training import CONFIG, SMALL, parameters
 from warp_regail.config import load_config
+from warp_regail.errors import InputError
 from warp_regail.learn import GAIL, PPO, ActorCritic, Normalizer, RolloutStorage, distributed
+from warp_regail.runner import CHECKPOINT, Runner, rank_share
 
 RANKS = 2
 
@@ -195,3 +197,43 @@ def test_normalizer_statistics_merge_every_ranks_samples_exactly():
 
 def normalizer_statistics_of_rank():
     return normalizer_statistics(distributed.rank())
+
+
+# --- the runner ----------------------------------------------------------------------------------
+
+def resume_against_straight(run_dir):
+    """On each rank: 3 iterations straight, and 2 + save + a fresh runner's load + 1; what they reach."""
+    config = config_of()
+    straight = Runner(config, os.path.join(run_dir, "straight"))
+    start = straight.env.q.clone()
+    for _ in range(3):
+        straight.iterate()
+    first = Runner(config, os.path.join(run_dir, "resumed"))
+    os.makedirs(first.run_dir, exist_ok=True)
+    for _ in range(2):
+        first.iterate()
+    first.save()
+    resumed = Runner(config, first.run_dir)
+    resumed.load(os.path.join(first.run_dir, CHECKPOINT))
+    resumed.iterate()
+    return {"straight": (parameters(straight), straight.env.q.clone(), straight.gail.replay.data.clone(), straight.samples),
+            "resumed": (parameters(resumed), resumed.env.q.clone(), resumed.gail.replay.data.clone(), resumed.samples),
+            "start": start}
+
+
+def test_a_two_rank_resume_continues_exactly_like_an_uninterrupted_two_rank_run(tmp_path):
+    ranks = on_ranks(resume_against_straight, str(tmp_path))
+    for rank in ranks:
+        for straight, resumed in zip(rank["straight"], rank["resumed"]):
+            assert straight == resumed if isinstance(straight, int) else torch.equal(straight, resumed)
+        assert rank["straight"][3] == 3 * 8 * 4  # samples count every rank's envs
+    assert torch.equal(ranks[0]["straight"][0], ranks[1]["straight"][0])  # one learner
+    assert not torch.equal(ranks[0]["start"], ranks[1]["start"])  # two streams of envs, not one twice
+    assert any(name.startswith("checkpoint.env.rank1.") for name in os.listdir(tmp_path / "resumed"))
+
+
+def test_a_config_that_does_not_split_over_the_ranks_is_a_one_line_error():
+    with pytest.raises(InputError, match=r"^config gail.minibatch_size=33 does not split over 2 ranks"):
+        rank_share(config_of("gail.minibatch_size=33"), 2)
+    envs, gail = rank_share(config_of(), 2)
+    assert (envs, gail.minibatch_size, gail.replay_capacity, gail.replay_samples_per_iteration) == (2, 16, 128, 8)

@@ -1,8 +1,10 @@
 """The training loop: rollouts from the env, r_D from the discriminator, PPO and GAIL updates,
-TensorBoard scalars, atomic checkpoints. Everything stays on the simulation device."""
+TensorBoard scalars, atomic checkpoints. Everything stays on the simulation device. In a run of
+several ranks (learn/distributed.py) each runner owns its share of the envs; rank 0 writes the files."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -16,7 +18,9 @@ from .assets.reader import load_character
 from .config import Config, config_dict, save_config
 from .task.env import Env, EnvSettings
 from .assets.motion import bundled_clip_path, load_clip
-from .learn.checkpoint import load_checkpoint, save_checkpoint
+from .errors import InputError
+from .learn import distributed
+from .learn.checkpoint import load_checkpoint, rng_state, save_checkpoint, set_rng_state
 from .learn.gail import GAIL, total_reward
 from .learn.networks import ActorCritic
 from .learn.ppo import PPO
@@ -29,6 +33,9 @@ POLICY = "policy.pt"  # a shipped policy (train.py ship): the actor-critic with 
 CHECKPOINT_PARTS = {"networks": ("actor_critic", "discriminator", "discriminator_optimizer"), "ppo": ("ppo_optimizer",),
                     "replay": ("replay",), "env": ("env",), "contacts": ("env_contacts",)}
 CONTACT_STATE = ("slot_impulse",)  # the largest env array: contact warm starts
+# What each rank of a multi-process run holds of its own (the learner is the same on every rank): a
+# checkpoint keeps rank k's as '<name>.rank<k>', beside rank 0's under the plain names.
+RANK_STATE = ("env", "env_contacts", "replay")
 
 
 class EnvState:
@@ -44,9 +51,23 @@ class EnvState:
         self.runner._pending_env_state.update(state)
 
 
-def raise_mismatch(name: str):
-    from .errors import InputError
+class RNG:
+    """The python, numpy and torch generators of this process as a checkpoint object."""
 
+    state_dict, load_state_dict = staticmethod(rng_state), staticmethod(set_rng_state)
+
+
+class Stored:
+    """A state gathered from another rank, for rank 0 to save."""
+
+    def __init__(self, state):
+        self.state = state
+
+    def state_dict(self):
+        return self.state
+
+
+def raise_mismatch(name: str):
     raise InputError(f"checkpoint does not match this run: its environment state has no '{name}'")
 
 
@@ -60,21 +81,40 @@ def source_commit() -> str | None:
     return result.stdout.strip() if result.returncode == 0 else None
 
 
-def make_env(config: Config, num_envs: int | None = None, seed: int | None = None, projectiles: int = 0) -> Env:
+def make_env(config: Config, num_envs: int | None = None, seed: int | None = None, projectiles: int = 0,
+             device: str | None = None, first_env: int = 0) -> Env:
     character = load_character(config.character)
     clip = load_clip(bundled_clip_path(character), character)
     e, t = config.env, config.task
     settings = EnvSettings(num_envs=num_envs or e.num_envs, control_hz=e.control_hz, episode_seconds=e.episode_seconds,
                            fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,
-                           fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles)
-    return Env(character, clip, settings, config.device, config.seed if seed is None else seed)
+                           fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
+                           first_env=first_env)
+    return Env(character, clip, settings, device or config.device, config.seed if seed is None else seed)
+
+
+def rank_share(config: Config, ranks: int) -> tuple:
+    """One rank's envs and discriminator settings in a run of `ranks`: its share of the envs, of the
+    discriminator's minibatches and of the replay, so that N ranks of E envs are one run of N·E envs."""
+    g = config.gail
+    counts = {"env.num_envs": config.env.num_envs, "gail.minibatch_size": g.minibatch_size,
+              "gail.replay_capacity": g.replay_capacity, "gail.replay_samples_per_iteration": g.replay_samples_per_iteration}
+    for name, count in counts.items():
+        if count % ranks:
+            raise InputError(f"config {name}={count} does not split over {ranks} ranks: make it a multiple of {ranks}")
+    return config.env.num_envs // ranks, dataclasses.replace(
+        g, minibatch_size=g.minibatch_size // ranks, replay_capacity=g.replay_capacity // ranks,
+        replay_samples_per_iteration=g.replay_samples_per_iteration // ranks)
 
 
 class Runner:
     def __init__(self, config: Config, run_dir: str):
         self.config, self.run_dir = config, run_dir
-        torch.manual_seed(config.seed)
-        self.env = make_env(config)
+        self.rank, self.world = distributed.rank(), distributed.world_size()
+        num_envs, gail = rank_share(config, self.world)
+        seed = config.seed + self.rank  # each rank its own envs and samples; rank 0 draws what a single process does
+        torch.manual_seed(seed)
+        self.env = make_env(config, num_envs, seed, device=distributed.local_device(config.device), first_env=self.rank * num_envs)
         self.device = self.env.torch_device
         observations = self.env.reset()
         sizes = {name: tensor.shape[1] for name, tensor in observations.items()}
@@ -84,7 +124,8 @@ class Runner:
         with torch.no_grad():  # the policy's mean starts at the rest pose (Env.rest_action)
             self.actor_critic.policy.mean[-1].bias.copy_(self.env.rest_action())
         self.ppo = PPO(self.actor_critic, config.ppo)
-        self.gail = GAIL(sizes["discriminator"], config.networks, config.normalizer, config.gail, self.device)
+        self.gail = GAIL(sizes["discriminator"], config.networks, config.normalizer, gail, self.device)
+        distributed.broadcast_(self.actor_critic, self.gail.discriminator)  # every rank starts from rank 0's networks
         self.storage = RolloutStorage(config.train.rollout_steps, self.env.settings.num_envs, sizes, self.env.num_actions, self.device)
         self.iteration, self.samples = 0, 0
         self._leg_dofs = self.env.leg_dofs()
@@ -96,12 +137,31 @@ class Runner:
                 "env_contacts": EnvState(self, lambda name: name in CONTACT_STATE)}
 
     def save(self):
-        extra = {"iteration": self.iteration, "samples": self.samples, "config": config_dict(self.config), "commit": self.commit}
-        save_checkpoint(os.path.join(self.run_dir, CHECKPOINT), self.stateful(), extra, parts=CHECKPOINT_PARTS)
+        """Rank 0 writes the checkpoint: the learner, the same on every rank, with its own RANK_STATE and
+        RNG under the plain names, and every other rank's, gathered, as '<name>.rank<k>'."""
+        objects, parts = self.stateful(), dict(CHECKPOINT_PARTS)
+        own = None if self.rank == 0 else {**{name: objects[name].state_dict() for name in RANK_STATE}, "rng": rng_state()}
+        states = distributed.gather(own)
+        if self.rank:
+            return
+        for k, state in enumerate(states[1:], start=1):
+            objects.update({f"{name}.rank{k}": Stored(value) for name, value in state.items()})
+            parts.update({f"{part}.rank{k}": tuple(f"{name}.rank{k}" for name in names)
+                          for part, names in CHECKPOINT_PARTS.items() if set(names) <= set(RANK_STATE)})
+        extra = {"iteration": self.iteration, "samples": self.samples, "config": config_dict(self.config), "commit": self.commit,
+                 "ranks": self.world}
+        save_checkpoint(os.path.join(self.run_dir, CHECKPOINT), objects, extra, parts=parts)
 
     def load(self, path: str):
+        ranks = load_checkpoint(path, {}, restore_rng=False).get("ranks", 1)  # the main file's counters, before any state
+        if ranks != self.world:
+            raise InputError(f"{path}: written by a run of {ranks} rank(s), resumed with {self.world}; resume it with --nproc {ranks}")
         self._pending_env_state = {}
-        extra = load_checkpoint(path, self.stateful())
+        objects = self.stateful()
+        if self.rank:  # this rank's own state is under its names
+            objects.update({f"{name}.rank{self.rank}": objects.pop(name) for name in RANK_STATE})
+            objects[f"rng.rank{self.rank}"] = RNG()
+        extra = load_checkpoint(path, objects, restore_rng=self.rank == 0)
         self.iteration, self.samples = extra["iteration"], extra["samples"]
         self._restore_env_state(self._pending_env_state)
 
@@ -164,18 +224,21 @@ class Runner:
         gail_statistics = self.gail.update(storage.discriminator, experts)
         storage.clear()
         self.iteration += 1
-        self.samples += c.train.rollout_steps * env.settings.num_envs
+        self.samples += c.train.rollout_steps * c.env.num_envs  # every rank's
         r_v, gains = torch.stack(r_v), torch.stack(gains).mean(0)
-        count, length, falls = episodes.tolist()
         values = torch.stack([disc_reward.mean(), storage.task_rewards.mean(), storage.rewards.mean(), r_v.mean(),
-                              r_v.quantile(0.05), torch.stack(deviation).mean(), gains[0], gains[1]]).tolist()
+                              r_v.quantile(0.05), torch.stack(deviation).mean(), gains[0], gains[1]])
+        distributed.average_(values)  # the run's means (r_v_p5: the mean of the ranks' 5th percentiles)
+        distributed.sum_(episodes)
+        count, length, falls = episodes.tolist()
+        values = values.tolist()
         total = time.perf_counter() - start
         names = ("disc_reward", "task_reward", "reward_per_step", "r_v", "r_v_p5", "goal_deviation_m_s", "leg_kp_fraction",
                  "leg_kd_fraction")
         statistics = dict(zip(names, values))
         statistics.update({"episode_seconds": length / count if count else float("nan"),  # of the episodes that ended
                            "fall_rate": falls / count if count else float("nan"), "episodes_completed": count,
-                           "samples_per_s": c.train.rollout_steps * env.settings.num_envs / total,
+                           "samples_per_s": c.train.rollout_steps * c.env.num_envs / total,
                            "simulation_s": simulation, "learner_s": total - simulation})
         statistics.update({f"ppo/{k}": v for k, v in ppo_statistics.items()})
         statistics.update({f"gail/{k}": v for k, v in gail_statistics.items()})
@@ -197,11 +260,14 @@ class Runner:
             f.write(json.dumps({"iteration": self.iteration, "samples": self.samples, **statistics}) + "\n")
 
     def train(self, max_samples: int, progress=None, stop=lambda: False):
+        """Iterate to `max_samples` or until `stop()` on any rank; rank 0 writes the config, logs and checkpoints."""
         os.makedirs(self.run_dir, exist_ok=True)
-        save_config(self.config, os.path.join(self.run_dir, "config.yaml"))
-        while self.samples < max_samples and not stop():
+        if self.rank == 0:
+            save_config(self.config, os.path.join(self.run_dir, "config.yaml"))
+        while self.samples < max_samples and not distributed.any_rank(stop(), self.device):
             statistics = self.iterate()
-            self.log(statistics)
+            if self.rank == 0:
+                self.log(statistics)
             if progress:
                 progress(self, statistics)
             if self.iteration % self.config.train.checkpoint_every == 0:
