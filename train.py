@@ -91,8 +91,12 @@ def command_train(args) -> dict:
     import torch
 
     from warp_regail.config import load_config
-    from warp_regail.runner import CHECKPOINT, Runner
+    from warp_regail.errors import RunStopped
+    from warp_regail.learn import distributed
+    from warp_regail.runner import CHECKPOINT, Runner, last_checkpoint, rank_share
 
+    if args.nproc < 1:
+        raise _input_error(f"--nproc must be at least 1, got {args.nproc}")
     if args.resume:
         run_dir = args.resume
         path = os.path.join(run_dir, "config.yaml")
@@ -105,19 +109,35 @@ def command_train(args) -> dict:
             overrides.append(f"env.num_envs={args.envs}")
         config = load_config(args.config or config_path(args.character, args.task, args.device), overrides)
         run_dir = args.run_dir or os.path.join("runs", f"{os.path.splitext(os.path.basename(config.character))[0]}_{config.task.name}")
-    if config.device == "cpu":
-        torch.set_num_threads(max(1, min(4, os.cpu_count() or 1)))
+    if args.nproc > 1 and not distributed.launched():  # start the ranks: each runs this command as one of them
+        if config.device == "cuda" and args.nproc > torch.cuda.device_count():
+            raise _input_error(f"--nproc {args.nproc} puts a rank on each GPU, but this machine has {torch.cuda.device_count()}")
+        rank_share(config, args.nproc)  # a config that does not split fails here once, not on every rank
+        try:
+            distributed.launch(args.nproc, os.path.abspath(__file__), sys.argv[1:])
+        except RunStopped as error:
+            print(file=sys.stderr)  # ends rank 0's progress line
+            raise RunStopped(f"{error}; {last_checkpoint(run_dir)}") from None
+        return None  # rank 0 reported
+    distributed.init(config.device)
+    if config.device == "cpu":  # the ranks of this machine share its cores
+        torch.set_num_threads(max(1, min(4, (os.cpu_count() or 1) // distributed.local_world_size())))
     runner = Runner(config, run_dir)
     if args.resume:
         runner.load(os.path.join(run_dir, CHECKPOINT))
     max_samples = args.max_samples or config.train.max_samples
     stop = {"now": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))  # finish the iteration, save, exit cleanly
-    runner.train(max_samples, progress=lambda r, s: progress_line(r, s, max_samples), stop=lambda: stop["now"])
+    runner.train(max_samples, progress=None if runner.rank else lambda r, s: progress_line(r, s, max_samples),
+                 stop=lambda: stop["now"])
+    distributed.finish()
+    if runner.rank:
+        return None  # rank 0 reports
     print(file=sys.stderr)
+    interrupted = runner.samples < max_samples  # Ctrl-C on any rank stops every rank before the budget
     report = {"run_dir": run_dir, "iterations": runner.iteration, "samples": runner.samples,
-              "checkpoint": os.path.join(run_dir, CHECKPOINT), "interrupted": stop["now"]}
-    if not stop["now"] and not args.no_usd:
+              "checkpoint": os.path.join(run_dir, CHECKPOINT), "interrupted": interrupted}
+    if not interrupted and not args.no_usd:
         from warp_regail.tools.play import play
 
         goals = os.path.join(CONFIG_DIR, "goals_demo.json")
@@ -257,6 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--run-dir", help="where checkpoints, TensorBoard events and the config go (default runs/<character>_<task>)")
     train.add_argument("--config", help="a config YAML instead of the preset")
     train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    train.add_argument("--nproc", type=int, default=1, metavar="N",
+                       help="ranks (processes) of this machine, each with env.num_envs / N envs on a GPU of its own (cuda) "
+                            "or the CPU; gradients and normalisers are merged over them (default 1)")
     train.add_argument("--no-usd", action="store_true", help="skip the final rollout's USD file")
     train.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. ppo.learning_rate=1e-4")
     train.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -340,6 +363,8 @@ def main(argv=None) -> int:
     except USER_ERRORS as error:
         print(f"train.py {args.command}: error: {error}", file=sys.stderr)
         return 1
+    if report is None:  # a rank other than 0 of a multi-process run, or the launcher of its ranks
+        return 0
     print_report(report, args.json)
     return 1 if getattr(args, "failed", lambda report: False)(report) else 0
 

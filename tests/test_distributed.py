@@ -1,16 +1,23 @@
 """Multi-process training on the CPU (gloo, 2 ranks forked from the test): the all-reduced gradients
 of PPO and the discriminator are one process's on the concatenated batch, normalisers merge every
-rank's samples, and a 2-rank run resumes bit for bit."""
+rank's samples, a 2-rank run resumes bit for bit, and train.py --nproc runs, stops on a killed rank
+with one line and resumes from its checkpoint."""
 
 import io
+import json
 import multiprocessing
 import os
+import signal
 import socket
+import subprocess
+import sys
+import time
 import traceback
 
 import pytest
 import torch
 
+from test_cli import ROOT, train
 from test_training import CONFIG, SMALL, parameters
 from warp_regail.config import load_config
 from warp_regail.errors import InputError
@@ -237,3 +244,46 @@ def test_a_config_that_does_not_split_over_the_ranks_is_a_one_line_error():
         rank_share(config_of("gail.minibatch_size=33"), 2)
     envs, gail = rank_share(config_of(), 2)
     assert (envs, gail.minibatch_size, gail.replay_capacity, gail.replay_samples_per_iteration) == (2, 16, 128, 8)
+
+
+# --- train.py --nproc ------------------------------------------------------------------------------
+
+def rank_pids(parent: int) -> list:
+    """The rank processes under train.py's launcher (children of its children included), by /proc."""
+    found, frontier = [], [parent]
+    while frontier:
+        pid = frontier.pop()
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                children = [int(c) for c in f.read().split()]
+            frontier += children
+            found += [c for c in children if "train.py" in open(f"/proc/{c}/cmdline").read()]
+    return found
+
+
+@pytest.mark.slow
+def test_nproc_trains_stops_with_one_line_when_a_rank_is_killed_and_resumes(tmp_path):
+    run_dir = tmp_path / "run"
+    command = [sys.executable, os.path.join(ROOT, "train.py"), "train", "--nproc", "2", "--run-dir", str(run_dir), "--no-usd",
+               "--max-samples", "100000", *SMALL]
+    log = open(tmp_path / "stderr.txt", "w+")  # a file, not a pipe: the progress bar never blocks on it
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=log)
+    deadline = time.time() + 300
+    while not (run_dir / CHECKPOINT).exists() and time.time() < deadline and process.poll() is None:
+        time.sleep(0.5)
+    time.sleep(2.0)
+    ranks = rank_pids(process.pid)
+    assert len(ranks) == 2, ranks
+    os.kill(ranks[-1], signal.SIGKILL)
+    assert process.wait(timeout=120) == 1
+    stderr = open(tmp_path / "stderr.txt").read()
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("train.py train: error: rank 1 (killed by SIGKILL) of 2 failed"), stderr
+    saved = torch.load(run_dir / CHECKPOINT, weights_only=False)["extra"]
+    assert saved["ranks"] == 2 and f"iteration {saved['iteration']} " in last  # the checkpoint the line names, intact
+    rows = [json.loads(line) for line in open(run_dir / "metrics.jsonl")]
+    assert [row["iteration"] for row in rows] == list(range(1, len(rows) + 1))  # rank 0 alone logs, once per iteration
+    result = train("train", "--resume", str(run_dir), "--nproc", "2", "--max-samples", str(saved["samples"] + 32), "--no-usd", "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["samples"] == saved["samples"] + 32  # one more iteration of 4 envs × 8 steps over both ranks

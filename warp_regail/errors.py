@@ -1,4 +1,4 @@
-"""Errors a user can cause with bad input; the command line prints them as one line."""
+"""Errors the command line prints as one line: bad input a user can fix, and a multi-process run that stopped early."""
 
 
 class InputError(ValueError):
@@ -9,4 +9,8 @@ class CharacterError(InputError):
     """A character file is malformed or outside the supported MJCF subset."""
 
 
-USER_ERRORS = (InputError, FileNotFoundError, PermissionError, IsADirectoryError)
+class RunStopped(RuntimeError):
+    """A multi-process run ended early: a rank failed (its own output says why) or a signal stopped the ranks."""
+
+
+USER_ERRORS = (InputError, FileNotFoundError, PermissionError, IsADirectoryError, RunStopped)

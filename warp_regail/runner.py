@@ -93,6 +93,15 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
     return Env(character, clip, settings, device or config.device, config.seed if seed is None else seed)
 
 
+def last_checkpoint(run_dir: str) -> str:
+    """Where a stopped run stands, for its message: the iteration and samples its checkpoint holds."""
+    path = os.path.join(run_dir, CHECKPOINT)
+    if not os.path.exists(path):
+        return "it wrote no checkpoint"
+    extra = load_checkpoint(path, {}, restore_rng=False)
+    return f"its last checkpoint {path} holds iteration {extra['iteration']} ({extra['samples']} samples)"
+
+
 def rank_share(config: Config, ranks: int) -> tuple:
     """One rank's envs and discriminator settings in a run of `ranks`: its share of the envs, of the
     discriminator's minibatches and of the replay, so that N ranks of E envs are one run of N·E envs."""

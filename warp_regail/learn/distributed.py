@@ -14,17 +14,21 @@ Gradients are reduced by hand, not by DistributedDataParallel: its hooks do not 
 discriminator's gradient-penalty term, taken through torch.autograd.grad (pytorch/pytorch#47562).
 
 Processes are torchrun's: WORLD_SIZE, RANK, LOCAL_RANK, MASTER_ADDR and MASTER_PORT in the
-environment. NCCL on CUDA, gloo on the CPU.
+environment; `launch` starts them with torch's own launcher. NCCL on CUDA, gloo on the CPU.
 """
 
 from __future__ import annotations
 
+import logging
 import os
+import signal
+import sys
+import uuid
 
 import torch
 import torch.distributed as dist
 
-from ..errors import InputError
+from ..errors import InputError, RunStopped
 
 # NVLink multicast (NVLS) off: a program using it can put a shared host's GPUs out of service, and
 # gradients of MLPs gain nothing from it. Set for every rank, whoever started it.
@@ -147,3 +151,33 @@ def gather(value):
     values = [None] * world_size() if rank() == 0 else None
     dist.gather_object(value, values, dst=0)
     return values
+
+
+def local_world_size() -> int:
+    """Ranks on this machine (torchrun's LOCAL_WORLD_SIZE; 1 for a single process): they share its cores."""
+    return int(os.environ.get("LOCAL_WORLD_SIZE", "1"))
+
+
+def launch(nproc: int, program: str, args: list):
+    """Run `python program *args` as `nproc` ranks on this machine through torch's launcher (torchrun's
+    engine) and wait. When a rank fails the launcher stops the others, and a signal to this process
+    reaches every rank (SIGINT: each finishes its iteration and saves, within the launcher's 30 s);
+    either raises RunStopped, which says which rank and how."""
+    from torch.distributed.elastic.multiprocessing.api import SignalException
+    from torch.distributed.elastic.multiprocessing.errors import ChildFailedError
+    from torch.distributed.launcher.api import LaunchConfig, elastic_launch
+
+    logging.getLogger("torch.distributed.elastic").setLevel(logging.CRITICAL)  # RunStopped says it in one line
+    config = LaunchConfig(min_nodes=1, max_nodes=1, nproc_per_node=nproc, run_id=uuid.uuid4().hex, rdzv_backend="c10d",
+                          rdzv_endpoint="localhost:0", max_restarts=0, monitor_interval=0.5)
+    try:
+        elastic_launch(config, sys.executable)(program, *args)
+    except ChildFailedError as error:
+        # the ranks the launcher found dead, less those it stopped itself (SIGTERM), unless that is all of them
+        failures = sorted(error.failures.items())
+        failures = [(rank, f) for rank, f in failures if f.exitcode != -signal.SIGTERM] or failures
+        how = lambda f: f"killed by {f.signal_name()}" if f.exitcode < 0 else f"exit status {f.exitcode}"
+        failed = ", ".join(f"rank {rank} ({how(f)})" for rank, f in failures)
+        raise RunStopped(f"{failed} of {nproc} failed; the launcher stopped the others") from None
+    except SignalException as error:
+        raise RunStopped(f"stopped by {error.sigval.name}") from None
