@@ -114,10 +114,12 @@ def command_train(args) -> dict:
             raise _input_error(f"--nproc {args.nproc} puts a rank on each GPU, but this machine has {torch.cuda.device_count()}")
         rank_share(config, args.nproc)  # a config that does not split fails here once, not on every rank
         try:
-            distributed.launch(args.nproc, os.path.abspath(__file__), sys.argv[1:])
+            interrupted = distributed.launch(args.nproc, os.path.abspath(__file__), sys.argv[1:])
         except RunStopped as error:
             print(file=sys.stderr)  # ends rank 0's progress line
             raise RunStopped(f"{error}; {last_checkpoint(run_dir)}") from None
+        if interrupted:  # Ctrl-C, as in one process: not an error
+            print(f"train.py train: stopped by {interrupted}; {last_checkpoint(run_dir)}", file=sys.stderr)
         return None  # rank 0 reported
     distributed.init(config.device)
     if config.device == "cpu":  # the ranks of this machine share its cores

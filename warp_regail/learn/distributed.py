@@ -160,9 +160,9 @@ def local_world_size() -> int:
 
 def launch(nproc: int, program: str, args: list):
     """Run `python program *args` as `nproc` ranks on this machine through torch's launcher (torchrun's
-    engine) and wait. When a rank fails the launcher stops the others, and a signal to this process
-    reaches every rank (SIGINT: each finishes its iteration and saves, within the launcher's 30 s);
-    either raises RunStopped, which says which rank and how."""
+    engine) and wait. When a rank fails the launcher stops the others and RunStopped says which rank
+    and how. A signal to this process reaches every rank: after SIGINT (each rank finishes its
+    iteration, saves and exits, in the launcher's 30 s) this returns 'SIGINT'; another raises RunStopped."""
     from torch.distributed.elastic.multiprocessing.api import SignalException
     from torch.distributed.elastic.multiprocessing.errors import ChildFailedError
     from torch.distributed.launcher.api import LaunchConfig, elastic_launch
@@ -180,4 +180,7 @@ def launch(nproc: int, program: str, args: list):
         failed = ", ".join(f"rank {rank} ({how(f)})" for rank, f in failures)
         raise RunStopped(f"{failed} of {nproc} failed; the launcher stopped the others") from None
     except SignalException as error:
-        raise RunStopped(f"stopped by {error.sigval.name}") from None
+        if error.sigval != signal.SIGINT:
+            raise RunStopped(f"stopped by {error.sigval.name}") from None
+        return error.sigval.name
+    return None
