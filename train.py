@@ -313,7 +313,9 @@ def command_train(args) -> dict:
     import torch
 
     from warp_regail.config import load_config
-    from warp_regail.runner import Runner
+    from warp_regail.errors import RunStopped
+    from warp_regail.learn import distributed
+    from warp_regail.runner import Runner, last_checkpoint, rank_share
     from warp_regail.tools.progress import progress_bar
 
     budget = [] if args.max_samples is None else [f"train.max_samples={args.max_samples}"]  # saved in config.yaml: a resume keeps it
@@ -334,10 +336,23 @@ def command_train(args) -> dict:
         value = getattr(getattr(config, name.split(".")[0]), name.split(".")[1])
         if value < 1:
             raise _input_error(f"config {name} must be at least 1, got {value}")
-    if config.device == "cpu":
-        torch.set_num_threads(max(1, min(4, os.cpu_count() or 1)))
     say("train", f"building {config.env.num_envs} envs of {os.path.basename(config.character)} on {config.device} "
                  "(Warp compiles its kernels on a first run, about a minute, then reuses its cache)")
+    if args.nproc > 1 and not distributed.launched():  # start the ranks: each runs this command as one of them
+        if config.device == "cuda" and args.nproc > torch.cuda.device_count():
+            raise _input_error(f"--nproc {args.nproc} puts a rank on each GPU, but this machine has {torch.cuda.device_count()}")
+        rank_share(config, args.nproc)  # a config that does not split fails here once, not on every rank
+        try:
+            interrupted = distributed.launch(args.nproc, os.path.abspath(__file__), sys.argv[1:])
+        except RunStopped as error:
+            print(file=sys.stderr)  # ends rank 0's progress line
+            raise RunStopped(f"{error}; {last_checkpoint(run_dir)}") from None
+        if interrupted:  # Ctrl-C, as in one process: not an error
+            print(f"train.py train: stopped by {interrupted}; {last_checkpoint(run_dir)}", file=sys.stderr)
+        return None  # rank 0 reported
+    distributed.init(config.device)
+    if config.device == "cpu":  # the ranks of this machine share its cores
+        torch.set_num_threads(max(1, min(4, (os.cpu_count() or 1) // distributed.local_world_size())))
     runner = Runner(config, run_dir)
     if args.resume:
         runner.load(os.path.join(run_dir, CHECKPOINT))
@@ -345,11 +360,11 @@ def command_train(args) -> dict:
     max_samples = config.train.max_samples
     stop = {"now": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))  # finish the iteration, save, exit cleanly
-    if runner.samples < max_samples:
+    if runner.samples < max_samples and runner.rank == 0:
         say("train", f"training to {max_samples} samples; the first iteration also compiles the step's kernels")
     # elapsed, ETA and samples/s from tqdm; smoothing=0.1 makes the rate a moving average over ~10 iterations
     with progress_bar(total=max_samples, initial=min(runner.samples, max_samples), desc="training", unit=" samples",
-                      smoothing=0.1) as bar:
+                      smoothing=0.1, disable=runner.rank > 0) as bar:
         def progress(runner, statistics):
             disc_accuracy = 0.5 * (statistics["gail/agent_accuracy"] + statistics["gail/expert_accuracy"])
             bar.set_postfix_str(f"r_D {statistics['disc_reward']:.3f}, r_v {statistics['r_v']:.3f}, "
@@ -357,10 +372,14 @@ def command_train(args) -> dict:
                                 f"KL {statistics['ppo/approx_kl']:.3f}, disc acc {disc_accuracy:.2f}", refresh=False)
             bar.update(min(runner.samples, max_samples) - bar.n)
 
-        runner.train(max_samples, progress=progress, stop=lambda: stop["now"])
+        runner.train(max_samples, progress=None if runner.rank else progress, stop=lambda: stop["now"])
+    distributed.finish()
+    if runner.rank:
+        return None  # rank 0 reports
+    interrupted = runner.samples < max_samples  # Ctrl-C on any rank stops every rank before the budget
     report = {"run_dir": run_dir, "iterations": runner.iteration, "samples": runner.samples,
-              "checkpoint": os.path.join(run_dir, CHECKPOINT), "interrupted": stop["now"]}
-    if not stop["now"] and not args.no_usd:
+              "checkpoint": os.path.join(run_dir, CHECKPOINT), "interrupted": interrupted}
+    if not interrupted and not args.no_usd:
         from warp_regail.tools.play import play
 
         goals = os.path.join(CONFIG_DIR, "goals_demo.json")
@@ -531,6 +550,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--run-dir", help="where checkpoints, TensorBoard events and the config go (default runs/<character>_<task>)")
     train.add_argument("--config", help="a config YAML instead of the preset")
     train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    train.add_argument("--nproc", type=POSITIVE_INT, default=1, metavar="N",
+                       help="ranks (processes) of this machine, each with env.num_envs / N envs on a GPU of its own (cuda) "
+                            "or the CPU; gradients and normalisers are merged over them (default 1)")
     train.add_argument("--no-usd", action="store_true", help="skip the final rollout's USD file")
     train.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. ppo.learning_rate=1e-4")
     train.add_argument("--json", action="store_true", help="print one JSON object as the last line")
@@ -669,6 +691,8 @@ def main(argv=None) -> int:
         report = args.run(args)
     except USER_ERRORS as error:
         return fail(f"train.py {args.command}", error, args.json, 1)
+    if report is None:  # a rank other than 0 of a multi-process run, or the launcher of its ranks
+        return 0
     print_report(report, args.json)
     return 1 if getattr(args, "failed", lambda report: False)(report) else 0
 
