@@ -15,6 +15,22 @@ Joint limits are rows with J = ±e_i (box limits on each Euler angle), so A_rr =
 implicit stiffness h²·kp sits in G, so the limit's stiffness relative to the servo is at least
 (h/(ζ τ_c))² d²/(1 − d): with τ_c = 2h, ζ = 1, d = 0.99 about 24·kp, which bounds the static violation
 of a servo driving Δ past a limit by Δ/25.
+
+Servo rows (after the limit rows, one per DOF, J = e_i) hold the total servo torque τ − g (qd⁺ − qd)
+within ±torque_limit (dynamics.stable_pd: g = h kp + kd). The problem solved is the one with a servo near
+its limit out of G and acting as a soft row of compliance 1/(h g) and v_ref = qd + τ/g, its impulse p boxed
+to ±h·limit: inside the box p = h (τ − g Δ), the same implicit servo, and at the box its torque is the limit
+with zero derivative. That problem is convex, so PGS converges on it (a box row added to the servo kept in
+G is the same solution but a saddle point, on which Gauss–Seidel cycles against a limit row of the same
+DOF). Its step matrix G' = G − h Γ on the servo rows S is never factored: with K = (h Γ)⁻¹ − A_SS, the
+Woodbury identity gives J G'⁻¹ Jᵀ = A + A_:S K⁻¹ A_S: and the same for the bias (servo_condensation), and
+the servo rows, after the solve, also take back the servo's part in G (constrained_velocity). G keeps the
+full gains, so a servo whose unloading would make the step ill-posed can stay in it: where the implicit
+Coriolis term θ h ∂C/∂qd leaves a DOF less inertia than its armature without the servo (fast spins near a
+gimbal-lock pose; undamped max-gain drive hit it and went NaN), the servo keeps its gains that substep
+(servo_rows).
+A row costs a Delassus row and column, so a servo has one only while the free or the first solve's
+velocity carries it within SERVO_BAND of its limit.
 """
 
 import warp as wp
@@ -24,6 +40,7 @@ wp.set_module_options({"enable_backward": False})  # forward simulation only: no
 from .dynamics import dof_motion, lu_solve
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
+SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
 
 @wp.kernel
@@ -95,6 +112,139 @@ def clear_warm_start(
 
 
 @wp.func
+def symmetric_unloaded_factor(
+    env: int,
+    dofs: int,
+    servo_gain: wp.array2d(dtype=float),
+    dof_armature: wp.array(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    H: wp.array3d(dtype=float),
+    D: wp.array3d(dtype=float),
+    inertia_diagonal: wp.array2d(dtype=float),
+    coriolis_step: float,
+    h: float,
+    unloaded: wp.array3d(dtype=float),
+    row_active: wp.array2d(dtype=int),
+    row_impulse: wp.array2d(dtype=float),
+):
+    """Leaf-first elimination of the symmetric part of G' (the servos with rows out of G), returning a
+    servo to G where its own DOF falls below its armature; the first DOF that still does, or −1."""
+    nv = H.shape[1]
+    for i in range(nv):  # on the tree's structural entries
+        unloaded[env, i, i] = H[env, i, i] + coriolis_step * D[env, i, i] + inertia_diagonal[env, i]
+        if i >= 6 and row_active[env, dofs + i - 6] != 0:
+            unloaded[env, i, i] = unloaded[env, i, i] - h * servo_gain[env, i - 6]
+        j = dof_parent[i]
+        while j >= 0:
+            value = H[env, i, j] + 0.5 * coriolis_step * (D[env, i, j] + D[env, j, i])
+            unloaded[env, i, j] = value
+            unloaded[env, j, i] = value
+            j = dof_parent[j]
+    for k in range(nv - 1, -1, -1):
+        floor = float(0.0)
+        if k >= 6:
+            floor = dof_armature[k - 6]
+            r = dofs + k - 6
+            if row_active[env, r] != 0 and unloaded[env, k, k] < floor:
+                row_active[env, r] = 0
+                row_impulse[env, r] = 0.0
+                unloaded[env, k, k] = unloaded[env, k, k] + h * servo_gain[env, k - 6]
+        pivot = unloaded[env, k, k]
+        if pivot <= floor:
+            return k
+        i = dof_parent[k]
+        while i >= 0:
+            factor = unloaded[env, i, k] / pivot
+            j = dof_parent[k]
+            while j >= 0:
+                unloaded[env, i, j] = unloaded[env, i, j] - factor * unloaded[env, k, j]
+                j = dof_parent[j]
+            i = dof_parent[i]
+    return -1
+
+
+@wp.kernel
+def servo_rows(
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    refine: int,
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+    dof_torque_limit: wp.array(dtype=float),
+    dof_armature: wp.array(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    H: wp.array3d(dtype=float),
+    D: wp.array3d(dtype=float),
+    inertia_diagonal: wp.array2d(dtype=float),
+    coriolis_step: float,
+    h: float,
+    # scratch
+    unloaded: wp.array3d(dtype=float),
+    # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF
+    row_active: wp.array2d(dtype=int),
+    row_reference_velocity: wp.array2d(dtype=float),
+    row_impedance: wp.array2d(dtype=float),
+    row_impulse: wp.array2d(dtype=float),
+):
+    """Rows for the servos whose torque τ − g (v − qd) at `velocity` (the predicted end-of-step one) comes
+    within SERVO_BAND of the limit; as for the limit rows, a second pass (refine = 1) keeps the rows of the
+    first. A new row starts from the impulse h·clamp(τ − g Δ) of that prediction.
+
+    The solve then has those servos out of G, and G' = G − h Γ_S must stay positive definite in its
+    symmetric part, or the condensed rows are not monotone and PGS diverges. That part is about
+    H + θ h dH/dt: at ~100 rad/s near a gimbal-lock pose it can lose the inertia the servos gave. In
+    a leaf-first elimination of it (pivots: each DOF's inertia with its subtree free), a servo whose DOF
+    keeps less than its armature (the least it has at θ = 0) stays in G; if a DOF still falls below, the
+    servos out of G in its subtree go back and the elimination starts again."""
+    env = wp.tid()
+    dofs = servo_gain.shape[1]
+    count = int(0)
+    for i in range(dofs):
+        r = dofs + i
+        if refine == 0 or row_active[env, r] == 0:
+            gain = servo_gain[env, i]
+            torque = servo_torque[env, i] - gain * (velocity[env, 6 + i] - qd[env, 6 + i])
+            limit = dof_torque_limit[i]
+            if gain > 0.0 and wp.abs(torque) > SERVO_BAND * limit:
+                if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
+                    row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
+                row_active[env, r] = 1
+                row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
+                row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
+            else:
+                row_active[env, r] = 0
+                row_impulse[env, r] = 0.0
+        count += row_active[env, r]
+    if count == 0:
+        return
+    for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
+        failed = symmetric_unloaded_factor(env, dofs, servo_gain, dof_armature, dof_parent, H, D, inertia_diagonal, coriolis_step, h,
+                                           unloaded, row_active, row_impulse)
+        if failed < 0:
+            return
+        returned = int(0)  # the servos out of G below the failing DOF go back
+        for i in range(dofs):
+            if row_active[env, dofs + i] != 0:
+                j = 6 + i
+                while j >= 0 and j != failed:
+                    j = dof_parent[j]
+                if j == failed:
+                    row_active[env, dofs + i] = 0
+                    row_impulse[env, dofs + i] = 0.0
+                    returned += 1
+        if returned == 0:
+            return  # G's own: no servo out of G to blame
+
+
+@wp.func
+def dof_row_sign(env: int, r: int, limit_side: wp.array2d(dtype=int)):
+    """A DOF row's Jacobian is sign · e_(6 + r mod num_dofs): a limit row's side, a servo row's +1."""
+    if r < limit_side.shape[1]:
+        return float(limit_side[env, r])
+    return 1.0
+
+
+@wp.func
 def projectile_inverse_inertia(mass: float, size: float, column: int):
     """A cube's inverse mass (columns 0-2) or inverse moment of inertia m s²/6 (3-5, the same about every axis)."""
     if column < 3:
@@ -106,18 +256,18 @@ def projectile_inverse_inertia(mass: float, size: float, column: int):
 def row_times(
     env: int,
     r: int,
-    num_limit_rows: int,
+    num_dof_rows: int,
     limit_side: wp.array2d(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
     x: wp.array3d(dtype=float),
     column: int,
 ):
-    """J_r · x[:, column]: a limit row is ±e_(6+r), a contact row a dense row of row_jacobian."""
-    if r < num_limit_rows:
-        return float(limit_side[env, r]) * x[env, 6 + r, column]
+    """J_r · x[:, column]: a limit or servo row is ±e_(6 + r mod num_dofs), a contact row a dense row of row_jacobian."""
+    if r < num_dof_rows:
+        return dof_row_sign(env, r, limit_side) * x[env, 6 + r % limit_side.shape[1], column]
     value = float(0.0)
     for i in range(row_jacobian.shape[2]):
-        value += row_jacobian[env, r - num_limit_rows, i] * x[env, i, column]
+        value += row_jacobian[env, r - num_dof_rows, i] * x[env, i, column]
     return value
 
 
@@ -126,17 +276,18 @@ def add_row(
     env: int,
     r: int,
     scale: float,
-    num_limit_rows: int,
+    num_dof_rows: int,
     limit_side: wp.array2d(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
     x: wp.array3d(dtype=float),
 ):
     """x[:, 0] += scale · J_rᵀ."""
-    if r < num_limit_rows:
-        x[env, 6 + r, 0] = x[env, 6 + r, 0] + scale * float(limit_side[env, r])
+    if r < num_dof_rows:
+        column = 6 + r % limit_side.shape[1]
+        x[env, column, 0] = x[env, column, 0] + scale * dof_row_sign(env, r, limit_side)
     else:
         for i in range(row_jacobian.shape[2]):
-            x[env, i, 0] = x[env, i, 0] + scale * row_jacobian[env, r - num_limit_rows, i]
+            x[env, i, 0] = x[env, i, 0] + scale * row_jacobian[env, r - num_dof_rows, i]
 
 
 @wp.func
@@ -168,7 +319,7 @@ def constraint_response(
     row_reference_velocity: wp.array2d(dtype=float),
     projectile_mass: wp.array2d(dtype=float),
     projectile_size: wp.array2d(dtype=float),
-    num_limit_rows: int,
+    num_dof_rows: int,
     # scratch and outputs, over the active rows only, in the order gathered
     response: wp.array3d(dtype=float),
     row_index: wp.array2d(dtype=int),
@@ -188,13 +339,13 @@ def constraint_response(
     row_count[env] = n
     for c in range(n):
         r = row_index[env, c]
-        row_bias[env, c] = row_times(env, r, num_limit_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
+        row_bias[env, c] = row_times(env, r, num_dof_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
         for i in range(response.shape[1]):
             response[env, i, 0] = 0.0
-        add_row(env, r, 1.0, num_limit_rows, limit_side, row_jacobian, response)
+        add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, response)
         inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, response)
         for a in range(n):
-            delassus[env, a * n + c] = row_times(env, row_index[env, a], num_limit_rows, limit_side, row_jacobian, response, 0)
+            delassus[env, a * n + c] = row_times(env, row_index[env, a], num_dof_rows, limit_side, row_jacobian, response, 0)
 
 
 @wp.kernel
@@ -209,20 +360,102 @@ def constrained_velocity(
     row_impulse: wp.array2d(dtype=float),
     projectile_mass: wp.array2d(dtype=float),
     projectile_size: wp.array2d(dtype=float),
-    num_limit_rows: int,
+    num_dof_rows: int,
+    row_bias: wp.array2d(dtype=float),
+    delassus: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+    h: float,
     # output: the (num_envs, columns, 1) view of the velocity
     velocity: wp.array3d(dtype=float),
 ):
-    """v⁺ = v_free + G⁻¹ (Jᵀ λ): one solve of the summed impulses, not one per row."""
+    """v⁺ = v_free + G⁻¹ (Jᵀ λ): one solve of the summed impulses, not one per row. A servo row stands in for
+    its servo, which G still holds: its impulse in G is p plus h (g Δ − τ) = h g (J v⁺ − v_ref), the latter
+    from the condensed rows (servo_condensation)."""
     env = wp.tid()
+    n = row_count[env]
+    dofs = servo_gain.shape[1]
     for i in range(velocity.shape[1]):
         velocity[env, i, 0] = 0.0
-    for a in range(row_count[env]):
+    for a in range(n):
         r = row_index[env, a]
-        add_row(env, r, row_impulse[env, r], num_limit_rows, limit_side, row_jacobian, velocity)
+        impulse = row_impulse[env, r]
+        if r >= dofs and r < num_dof_rows:
+            error = row_bias[env, a]
+            for c in range(n):
+                error += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
+            impulse += h * servo_gain[env, r - dofs] * error
+        add_row(env, r, impulse, num_dof_rows, limit_side, row_jacobian, velocity)
     inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, velocity)
     for i in range(velocity.shape[1]):
         velocity[env, i, 0] = velocity[env, i, 0] + free_velocity[env, i]
+
+
+@wp.kernel
+def servo_condensation(
+    row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
+    servo_gain: wp.array2d(dtype=float),
+    h: float,
+    num_dof_rows: int,
+    # scratch
+    schur: wp.array2d(dtype=float),
+    servo_columns: wp.array2d(dtype=float),
+    solve: wp.array2d(dtype=float),
+    # in/out: the gathered rows in the metric of G on entry, of G' (the servos of the rows out of G) on exit
+    row_bias: wp.array2d(dtype=float),
+    delassus: wp.array2d(dtype=float),
+):
+    """[A b] += A_:S K⁻¹ [A_S: b_S] with K = (h Γ)⁻¹ − A_SS over the servo rows S (gathered after the limit
+    rows: one block), K factored by LU without pivoting (its leading blocks are those of steps with fewer
+    servos out of G, well posed as servo_rows checked)."""
+    env = wp.tid()
+    n = row_count[env]
+    dofs = servo_gain.shape[1]
+    first = int(0)
+    s = int(0)
+    for a in range(n):
+        r = row_index[env, a]
+        if r >= dofs and r < num_dof_rows:
+            if s == 0:
+                first = a
+            s += 1
+    if s == 0:
+        return
+    for j in range(s):
+        for k in range(s):
+            schur[env, j * s + k] = -delassus[env, (first + j) * n + first + k]
+        gain = servo_gain[env, row_index[env, first + j] - dofs]
+        schur[env, j * s + j] = schur[env, j * s + j] + 1.0 / (h * gain)
+    for j in range(s):
+        for i in range(j + 1, s):
+            factor = schur[env, i * s + j] / schur[env, j * s + j]
+            schur[env, i * s + j] = factor
+            for k in range(j + 1, s):
+                schur[env, i * s + k] = schur[env, i * s + k] - factor * schur[env, j * s + k]
+    for a in range(n):
+        for j in range(s):
+            servo_columns[env, a * s + j] = delassus[env, a * n + first + j]
+    for c in range(n + 1):  # the columns of A, then b; a column's servo entries are read before it is written
+        for j in range(s):
+            if c < n:
+                solve[env, j] = delassus[env, (first + j) * n + c]
+            else:
+                solve[env, j] = row_bias[env, first + j]
+        for j in range(s):
+            for k in range(j):
+                solve[env, j] = solve[env, j] - schur[env, j * s + k] * solve[env, k]
+        for j in range(s - 1, -1, -1):
+            for k in range(j + 1, s):
+                solve[env, j] = solve[env, j] - schur[env, j * s + k] * solve[env, k]
+            solve[env, j] = solve[env, j] / schur[env, j * s + j]
+        for a in range(n):
+            update = float(0.0)
+            for j in range(s):
+                update += servo_columns[env, a * s + j] * solve[env, j]
+            if c < n:
+                delassus[env, a * n + c] = delassus[env, a * n + c] + update
+            else:
+                row_bias[env, a] = row_bias[env, a] + update
 
 
 @wp.kernel
@@ -233,16 +466,21 @@ def projected_gauss_seidel(
     row_impedance: wp.array2d(dtype=float),
     delassus: wp.array2d(dtype=float),
     iterations: int,
-    num_limit_rows: int,
+    num_dof_rows: int,
     friction: float,
+    servo_gain: wp.array2d(dtype=float),
+    dof_torque_limit: wp.array(dtype=float),
+    h: float,
     # in/out: the warm start on entry
     row_impulse: wp.array2d(dtype=float),
 ):
-    """Gauss–Seidel sweeps over the active rows (gathered by constraint_response). Limit impulses are
-    projected onto λ ≥ 0; a contact's normal impulse onto λ_n ≥ 0 and then its two friction impulses onto
-    the disk |λ_t| ≤ μ λ_n (Coulomb)."""
+    """Gauss–Seidel sweeps over the active rows (gathered by constraint_response, servo rows condensed by
+    servo_condensation). Limit impulses are projected onto λ ≥ 0; a servo row's, regularised by its servo's
+    compliance, onto ±h·torque_limit; a contact's normal impulse onto λ_n ≥ 0 and then its two friction
+    impulses onto the disk |λ_t| ≤ μ λ_n (Coulomb)."""
     env = wp.tid()
     n = row_count[env]
+    dofs = servo_gain.shape[1]
     for iteration in range(iterations):
         for a in range(n):
             r = row_index[env, a]
@@ -254,9 +492,13 @@ def projected_gauss_seidel(
             for c in range(n):
                 residual += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
             updated = impulse - residual / (diagonal + regulariser)
-            slot = (r - num_limit_rows) % 3
-            if r < num_limit_rows:
+            slot = (r - num_dof_rows) % 3
+            if r < dofs:
                 row_impulse[env, r] = wp.max(updated, 0.0)
+            elif r < num_dof_rows:
+                compliance = 1.0 / (h * servo_gain[env, r - dofs])  # the servo's own softness: p = h (τ − g Δ) inside the box
+                bound = h * dof_torque_limit[r - dofs]
+                row_impulse[env, r] = wp.clamp(impulse - (residual + compliance * impulse) / (diagonal + compliance), -bound, bound)
             elif slot == 0:
                 # Where friction levers a limb out of the ground (μ|A_nt| > A_nn), sweeps alternate between
                 # pressed (friction at μλ_n) and slack (λ_n = 0, friction 0) and stop in either. In the last
@@ -440,9 +682,9 @@ def contact_rows(
     time_constant: float,
     damping_ratio: float,
     impedance: float,
-    num_limit_rows: int,
+    num_dof_rows: int,
     slot_impulse: wp.array2d(dtype=wp.vec3),
-    # outputs: contact rows num_limit_rows + 3k (normal), +1, +2 (friction) for the k-th slot in contact
+    # outputs: contact rows num_dof_rows + 3k (normal), +1, +2 (friction) for the k-th slot in contact
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
@@ -467,7 +709,7 @@ def contact_rows(
             distance = slot_distance[env, slot]
             wanted = (phase == 0 and distance < 0.0) or (phase == 1 and distance >= 0.0 and distance < reach)
             if wanted and count < capacity:
-                first = num_limit_rows + 3 * count
+                first = num_dof_rows + 3 * count
                 jacobian_row = 3 * count  # row_jacobian holds the contact rows only
                 normal = slot_normal[env, slot]
                 contact_jacobian(env, jacobian_row, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
@@ -508,8 +750,8 @@ def contact_rows(
                     count += 1
     for c in range(count, capacity):
         for r in range(3):
-            row_active[env, num_limit_rows + 3 * c + r] = 0
-            row_impulse[env, num_limit_rows + 3 * c + r] = 0.0
+            row_active[env, num_dof_rows + 3 * c + r] = 0
+            row_impulse[env, num_dof_rows + 3 * c + r] = 0.0
         contact_slot[env, c] = -1
     contact_count[env] = count
 
@@ -519,7 +761,7 @@ def store_contact_impulses(
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
-    num_limit_rows: int,
+    num_dof_rows: int,
     # output: per slot, the impulses of its rows (zero for slots out of contact)
     slot_impulse: wp.array2d(dtype=wp.vec3),
 ):
@@ -527,7 +769,7 @@ def store_contact_impulses(
     for slot in range(slot_impulse.shape[1]):
         slot_impulse[env, slot] = wp.vec3(0.0)
     for c in range(contact_count[env]):
-        first = num_limit_rows + 3 * c
+        first = num_dof_rows + 3 * c
         slot_impulse[env, contact_slot[env, c]] = wp.vec3(row_impulse[env, first], row_impulse[env, first + 1], row_impulse[env, first + 2])
 
 
@@ -536,7 +778,7 @@ def external_contact_momentum(
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
-    num_limit_rows: int,
+    num_dof_rows: int,
     body_a: wp.array(dtype=int),
     body_b: wp.array(dtype=int),
     slot_point_a: wp.array2d(dtype=wp.vec3),
@@ -567,7 +809,7 @@ def external_contact_momentum(
         on_character_a = a < num_links
         on_character_b = b >= 0 and b < num_links
         if on_character_a != on_character_b:
-            first = num_limit_rows + 3 * c
+            first = num_dof_rows + 3 * c
             normal = slot_normal[env, slot]
             t1, t2 = tangent_basis(normal)
             impulse = normal * row_impulse[env, first] + t1 * row_impulse[env, first + 1] + t2 * row_impulse[env, first + 2]

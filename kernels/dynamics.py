@@ -219,14 +219,16 @@ def stable_pd(
     dof_spring_ref: wp.array(dtype=float),
     h: float,
     # outputs
-    applied_torque: wp.array2d(dtype=float),
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
     inertia_diagonal: wp.array2d(dtype=float),
     rhs: wp.array2d(dtype=float),
 ):
     """Stable PD (Tan, Liu, Turk 2011) per DOF: the servo acts on the predicted pose q + h·qd, and its
-    implicit part enters H~ = H + diag(h (kd + d) + h² kp). Only the explicit torque
-    τ = kp (q* − q − h qd) − kd qd is clamped to ±torque_limit; the implicit response h² kp qdd + h kd qdd
-    is not (as in Newton's FeatherPGS), so the total servo torque can exceed the limit by that part.
+    implicit part enters H~ = H + diag(h (kd + d) + h² kp). The servo torque over the step is
+    τ − g (qd⁺ − qd) with the explicit torque τ = kp (q* − q − h qd) − kd qd, clamped to ±torque_limit, and
+    g = h kp + kd; the constraint solve holds that total within the limit by servo rows
+    (constraints.servo_rows), since the implicit part alone passes it many times over under impacts.
     Passive joint forces are MuJoCo's qfrc_passive: damping −d qd and the spring −k (q − q_ref), the spring
     stable like the servo (on q + h qd, h² k in H~), the damping implicit (h d in H~)."""
     env, column = wp.tid()
@@ -240,11 +242,34 @@ def stable_pd(
     rate = qd[env, column]
     limit = dof_torque_limit[i]
     tau = wp.clamp(kp * (target[env, i] - q[env, 7 + i] - h * rate) - kd * rate, -limit, limit)
-    applied_torque[env, i] = tau
+    servo_torque[env, i] = tau
+    servo_gain[env, i] = h * kp + kd
     spring = dof_spring_stiffness[i]
     inertia_diagonal[env, column] = h * (kd + dof_damping[i]) + h * h * (kp + spring)
     passive = -dof_damping[i] * rate - spring * (q[env, 7 + i] + h * rate - dof_spring_ref[i])
     rhs[env, column] = tau + passive - bias_force[env, column]
+
+
+@wp.kernel
+def applied_servo_torque(
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+    row_active: wp.array2d(dtype=int),
+    row_impulse: wp.array2d(dtype=float),
+    h: float,
+    # output
+    applied_torque: wp.array2d(dtype=float),
+):
+    """The servo torque the step applied: τ − g (qd⁺ − qd), or its servo row's impulse / h where it acted
+    through one (servo rows follow the limit rows, one per DOF; constraints.servo_condensation)."""
+    env, i = wp.tid()
+    r = servo_gain.shape[1] + i
+    if row_active[env, r] != 0:
+        applied_torque[env, i] = row_impulse[env, r] / h
+    else:
+        applied_torque[env, i] = servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
 
 
 @wp.kernel

@@ -271,7 +271,8 @@ def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sw
     )
     impulse = wp.zeros((1, 3), dtype=float, device=device)
     wp.launch(constraints.projected_gauss_seidel, dim=1, device=device,
-              inputs=list(arrays.values()) + [iterations, 0, friction], outputs=[impulse])
+              inputs=list(arrays.values()) + [iterations, 0, friction, wp.zeros((1, 0), dtype=float, device=device),
+                                              wp.zeros(0, dtype=float, device=device), 1.0], outputs=[impulse])  # no servo rows
     normal, *tangent = impulse.numpy()[0].astype(np.float64)
     velocity = free_velocity + delassus @ np.array([normal, *tangent])
     softness = (1.0 - impedance) / impedance * delassus[0, 0] * normal
@@ -309,10 +310,11 @@ def test_deepest_distance_keeps_a_nan(device):
 
 
 def test_compact_solve_is_the_dense_solve_over_the_active_rows(device):
-    """The solve gathers the active rows and never forms G⁻¹Jᵀ: its packed Delassus matrix must be
-    J M⁻¹ Jᵀ and its velocity v_free + M⁻¹ Jᵀ λ (M = G for the character, the cubes' mass matrices after
-    it), both rebuilt densely in float64 from the step's H, ∂C/∂qd, servo diagonal and rows, on low random
-    states with limits driven past, ground and self contacts, and cubes lying on the ground."""
+    """The solve gathers the active rows and never forms G⁻¹Jᵀ nor factors G' (G less the servos with rows):
+    its packed Delassus matrix must be J M⁻¹ Jᵀ and its velocity v'_free + M⁻¹ Jᵀ λ (M = G' for the
+    character, the cubes' mass matrices after it; v'_free the step without those servos), both rebuilt
+    densely in float64 from the step's H, ∂C/∂qd, servo terms and rows, on low random states with limits
+    driven past, ground and self contacts, and cubes lying on the ground."""
     character = load_character("humanoid")
     envs, rng = 6, np.random.default_rng(11)
     q, qd = random_state(character, rng, envs)
@@ -325,33 +327,43 @@ def test_compact_solve_is_the_dense_solve_over_the_active_rows(device):
     lower, upper = character.dof_array("lower"), character.dof_array("upper")
     sim.set_targets(np.where(rng.integers(0, 2, (envs, character.num_dofs)) == 1, upper + 1.0, lower - 1.0),
                     np.tile(character.dof_array("stiffness_max"), (envs, 1)), np.tile(character.dof_array("damping_max"), (envs, 1)))
-    for _ in range(3):
+    for _ in range(2):
         sim.substep()
-    nv, limit_rows, h = character.nv, sim.num_limit_rows, sim.timestep
+    before = sim.state.qd.numpy().astype(np.float64)
+    sim.substep()
+    nv, dofs, dof_rows, h = character.nv, character.num_dofs, sim.num_dof_rows, sim.timestep
     H, D = sim.state.mass_matrix.numpy().astype(np.float64), sim.state.bias_velocity_derivative.numpy().astype(np.float64)
     diagonal, side = sim.inertia_diagonal.numpy().astype(np.float64), sim.limit_side.numpy()
+    gain, torque = sim.servo_gain.numpy().astype(np.float64), sim.servo_torque.numpy().astype(np.float64)
     contact_jacobian, active = sim.row_jacobian.numpy().astype(np.float64), sim.row_active.numpy()
     index, count = sim.row_index.numpy(), sim.row_count.numpy()
     delassus, impulse = sim.delassus.numpy().astype(np.float64), sim.row_impulse.numpy().astype(np.float64)
     free, velocity = sim.free_velocity.numpy().astype(np.float64), sim.velocity.numpy().astype(np.float64)
-    kinds = np.zeros(3, int)  # limit rows, contact rows, contact rows touching a cube's columns
+    kinds = np.zeros(4, int)  # limit rows, servo rows, contact rows, contact rows touching a cube's columns
     for env in range(envs):
         rows = np.flatnonzero(active[env])
         assert count[env] == len(rows) and np.array_equal(index[env, :count[env]], rows)
+        servos = rows[(rows >= dofs) & (rows < dof_rows)] - dofs
         mass = np.zeros((nv + 6, nv + 6))
         mass[:nv, :nv] = H[env] + sim.implicit_coriolis * h * D[env] + np.diag(diagonal[env])
         m, s = sim.projectile_mass.numpy()[env, 0], size[env]
         mass[nv:, nv:] = np.diag([m, m, m] + [m * s * s / 6.0] * 3)
+        unloaded = mass.copy()
+        unloaded[6 + servos, 6 + servos] -= h * gain[env, servos]
         J = np.zeros((len(rows), nv + 6))
         for a, r in enumerate(rows):
-            if r < limit_rows:
-                J[a, 6 + r] = side[env, r]
+            if r < dof_rows:  # a limit row (its side) or a servo row (+1) on DOF r mod num_dofs
+                J[a, 6 + r % dofs] = side[env, r] if r < dofs else 1.0
             else:
-                J[a] = contact_jacobian[env, r - limit_rows]
-        kinds += [np.sum(rows < limit_rows), np.sum(rows >= limit_rows), np.sum(np.abs(J[:, nv:]).sum(axis=1) > 0)]
-        expected = J @ np.linalg.solve(mass, J.T)
+                J[a] = contact_jacobian[env, r - dof_rows]
+        kinds += [np.sum(rows < dofs), len(servos), np.sum(rows >= dof_rows), np.sum(np.abs(J[:, nv:]).sum(axis=1) > 0)]
+        expected = J @ np.linalg.solve(unloaded, J.T)
         n = len(rows)
         assert np.abs(delassus[env, :n * n].reshape(n, n) - expected).max() <= 1e-3 * np.abs(expected).max()
-        expected_velocity = free[env] + np.linalg.solve(mass, J.T @ impulse[env, rows])
+        start = np.concatenate([before[env], free[env, nv:]])  # the cubes' free velocity needs no servo term
+        change = mass @ (free[env] - start)
+        change[6 + servos] -= h * torque[env, servos]  # those servos act through their rows only
+        unloaded_free = start + np.linalg.solve(unloaded, change)
+        expected_velocity = unloaded_free + np.linalg.solve(unloaded, J.T @ impulse[env, rows])
         assert np.abs(velocity[env] - expected_velocity).max() <= 1e-4 * max(1.0, np.abs(expected_velocity).max())
-    assert kinds[0] > 0 and kinds[1] >= 3 * envs and kinds[2] > 0  # the test means something: every kind of row was solved
+    assert kinds[0] > 0 and kinds[1] > 0 and kinds[2] >= 3 * envs and kinds[3] > 0  # the test means something: every kind of row was solved

@@ -154,10 +154,31 @@ def test_trajectory_matches_mujoco_integrator(setup, theta, integrator):
         assert np.abs(final_qd[i] - data.qvel).max() <= 1e-3 * max(1.0, np.abs(data.qvel).max())
 
 
+def clamped_servo_step(mass, bias, derivative, q, qd, tau, gain, damping, spring, spring_ref, limit, h, theta):
+    """qd⁺ of the stable-PD step whose servo torques are clamp(τ − g Δ, ±limit), Δ = qd⁺ − qd, and those
+    torques, solved exactly by active sets: a servo at its limit leaves G and applies ±limit."""
+    rate = qd[6:]
+    side = np.zeros_like(tau)  # −1, 0, +1: at the lower limit, inside, at the upper limit
+    for _ in range(len(tau) + 1):
+        step = mass + theta * h * derivative
+        step[6:, 6:] += np.diag(h * damping + h * h * spring + np.where(side == 0, h * gain, 0.0))
+        force = -bias
+        force[6:] += np.where(side == 0, tau, side * limit) - damping * rate - spring * (q[7:] + h * rate - spring_ref)
+        velocity = qd + h * np.linalg.solve(step, force)
+        torque = tau - gain * (velocity[6:] - rate)
+        # a servo held at its limit stays there while its unclamped torque is past it
+        held = np.where(np.abs(torque) > limit, np.sign(torque), 0.0)
+        if np.array_equal(held, side):
+            return velocity, np.clip(torque, -limit, limit)
+        side = held
+    raise AssertionError("active sets did not settle")
+
+
 @pytest.mark.parametrize("setup", WITH_PASSIVE, indirect=True, ids=lambda name: name.rsplit("/", 1)[-1])
 def test_stable_pd_substep_matches_numpy_reference(setup):
     """One substep with servos at random gains: qd⁺ = qd + h G⁻¹(τ − C − d qd − k (q + h qd − q_ref)) with
-    G = M + diag(h (kd + d) + h² (kp + k)) + θ h ∂C/∂qd and τ = clip(kp (q* − q − h qd) − kd qd), from MuJoCo."""
+    G = M + diag(h (kd + d) + h² (kp + k)) + θ h ∂C/∂qd and τ = clip(kp (q* − q − h qd) − kd qd), from MuJoCo,
+    with the total servo torque τ − (h kp + kd) Δ clamped to the limit (a clamped servo out of G, at its limit)."""
     character, simulator, q, qd = setup
     h, theta = 1.0 / 240.0, simulator.implicit_coriolis
     model, data = oracle(character)
@@ -168,23 +189,24 @@ def test_stable_pd_substep_matches_numpy_reference(setup):
     kp = rng.uniform(0.0, 1.0, target.shape) * kp_max
     kd = rng.uniform(0.0, 1.0, target.shape) * kd_max
     ours = Simulator(character, STATES, device=simulator.device, timestep=h, joint_limits=False, conserve_momentum=False)
+    qd = 10.0 * qd  # fast enough that the servos' implicit part passes some limits
     ours.set_state(q, qd)
     ours.set_targets(target, kp, kd)
     ours.substep()
     passive = character.dof_array("damping")
     spring, spring_ref = character.dof_array("spring_stiffness"), character.dof_array("spring_ref")
     limit = character.dof_array("torque_limit")
+    clamped = 0
     for i in range(STATES):
         mass, bias = evaluate(model, data, q[i], qd[i])
         rate = qd[i, 6:]
         tau = np.clip(kp[i] * (target[i] - q[i, 7:] - h * rate) - kd[i] * rate, -limit, limit)
-        step = mass + theta * h * bias_derivative(model, data, q[i], qd[i])
-        step[6:, 6:] += np.diag(h * (kd[i] + passive) + h * h * (kp[i] + spring))
-        force = -bias
-        force[6:] += tau - passive * rate - spring * (q[i, 7:] + h * rate - spring_ref)
-        velocity = qd[i] + h * np.linalg.solve(step, force)
+        velocity, torque = clamped_servo_step(mass, bias, bias_derivative(model, data, q[i], qd[i]), q[i], qd[i], tau,
+                                              h * kp[i] + kd[i], passive, spring, spring_ref, limit, h, theta)
+        clamped += int(np.sum(np.abs(torque) >= limit))
         position = q[i].copy()
         mujoco.mj_integratePos(model, position, velocity, h)
-        assert np.abs(ours.applied_torque.cpu().numpy()[i] - tau).max() <= 1e-3 * max(1.0, np.abs(tau).max())
+        assert np.abs(ours.applied_torque.cpu().numpy()[i] - torque).max() <= 1e-3 * max(1.0, np.abs(torque).max())
         assert np.abs(ours.qd.cpu().numpy()[i] - velocity).max() <= 1e-4 * max(1.0, np.abs(velocity).max())
         assert np.abs(ours.q.cpu().numpy()[i] - position).max() <= 1e-5
+    assert clamped > 0  # the test means something: some servos end at their limits

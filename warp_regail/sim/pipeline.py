@@ -2,10 +2,12 @@
 the order they run (Simulator replays them, on CUDA as one graph per control step).
 
 A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
-the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × (joint-limit rows →
-constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → PGS → constrained velocity) → [contact impulses kept as warm
-starts, external ones added to the momentum target] → semi-implicit Euler of the character [and the
-cubes] → FK → spatial inertias → [momentum projection]. A control step ends with link velocities.
+the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × ([joint-limit rows] →
+servo rows → constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → servo condensation → PGS → constrained velocity) →
+applied servo torque →
+[contact impulses kept as warm starts, external ones added to the momentum target] → semi-implicit Euler
+of the character [and the cubes] → FK → spatial inertias → [momentum projection]. A control step ends
+with link velocities.
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ def record_substep(sim) -> list:
         launch(sim, dynamics.stable_pd, (n, sim.character.nv),
                [s.q, s.qd, s.bias_force, c.target, c.stiffness, c.damping, m.dof_stiffness_max, m.dof_damping_max,
                m.dof_torque_limit, m.dof_damping, m.dof_spring_stiffness, m.dof_spring_ref, h],
-               [sim.applied_torque_array, sim.inertia_diagonal, sim.rhs]),
+               [sim.servo_torque, sim.servo_gain, sim.inertia_diagonal, sim.rhs]),
         launch(sim, dynamics.implicit_factor_solve, n,
                [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs,
                s.qd, h],
@@ -86,10 +88,11 @@ def record_substep(sim) -> list:
                                [sim.gravity, h, sim.projectile_velocity_array, sim.projectile_active_array],
                                [sim.free_velocity]))
     velocity = sim.free_velocity
-    limits = sim.joint_limits and sim.character.num_dofs > 0
+    servos = sim.character.num_dofs > 0
+    limits = sim.joint_limits and servos
     if sim.contacts:
         launches += record_contacts(sim)
-    if limits or sim.contacts:
+    if servos or sim.contacts:
         for refine, predicted in ((0, sim.free_velocity), (1, sim.velocity)):
             if limits:
                 launches.append(launch(sim, constraints.joint_limit_rows, n,
@@ -97,28 +100,45 @@ def record_substep(sim) -> list:
                                        LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
                                        [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
                                        sim.row_impulse]))
+            if servos:
+                launches.append(launch(sim, constraints.servo_rows, n,
+                                       [s.qd, predicted, refine, sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
+                                       m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
+                                       sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
+                                       [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse]))
+            launches.append(launch(sim, constraints.constraint_response, n,
+                                   [m.dof_parent, sim.factor, sim._free_velocity_column, sim.limit_side, sim.row_jacobian,
+                                   sim.row_active, sim.row_reference_velocity, sim.projectile_mass, sim.projectile_size,
+                                   sim.num_dof_rows],
+                                   [sim.response, sim.row_index, sim.row_count, sim.row_bias, sim.delassus]))
+            if servos:
+                launches.append(launch(sim, constraints.servo_condensation, n,
+                                       [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows,
+                                       sim.servo_schur, sim.servo_columns, sim.servo_solve],
+                                       [sim.row_bias, sim.delassus]))
             launches += [
-                launch(sim, constraints.constraint_response, n,
-                       [m.dof_parent, sim.factor, sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
-                       sim.row_reference_velocity, sim.projectile_mass, sim.projectile_size, sim.num_limit_rows],
-                       [sim.response, sim.row_index, sim.row_count, sim.row_bias, sim.delassus]),
                 launch(sim, constraints.projected_gauss_seidel, n,
                        [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
-                       sim.num_limit_rows, sim.friction],
+                       sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h],
                        [sim.row_impulse]),
                 launch(sim, constraints.constrained_velocity, n,
                        [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
-                       sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_limit_rows],
+                       sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_dof_rows,
+                       sim.row_bias, sim.delassus, sim.servo_gain, h],
                        [sim._velocity_column]),
             ]
         velocity = sim.velocity
+    if servos:
+        launches.append(launch(sim, dynamics.applied_servo_torque, (n, sim.character.num_dofs),
+                               [s.qd, velocity, sim.servo_torque, sim.servo_gain, sim.row_active, sim.row_impulse, h],
+                               [sim.applied_torque_array]))
     if sim.contacts:
         launches.append(launch(sim, constraints.store_contact_impulses, n,
-                               [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_limit_rows],
+                               [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_dof_rows],
                                [sim.slot_impulse]))
         if sim.conserve_momentum:
             launches.append(launch(sim, constraints.external_contact_momentum, n,
-                                   [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_limit_rows,
+                                   [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_dof_rows,
                                    sim.slots.body_a, sim.slots.body_b, sim.slot_point_a, sim.slot_point_b,
                                    sim.slot_normal, m.link_mass, s.link_moment, s.link_transform],
                                    [sim.target_momentum]))
@@ -172,7 +192,7 @@ def record_contacts(sim) -> list:
                   m.link_dof_count, s.link_transform, s.dof_anchor_world, s.dof_axis_world,
                   sim.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, sim.gravity,
                   sim.contact_margin, reach, sim.timestep, sim.contact_time_constant,
-                  CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_limit_rows, sim.slot_impulse],
+                  CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_dof_rows, sim.slot_impulse],
                   [sim.contact_slot, sim.contact_count, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
                   sim.row_impedance, sim.row_impulse])
     # Every substep's distances enter the running minimum: a control step's last pose alone misses most.

@@ -111,8 +111,8 @@ class Simulator(Oracle):
         normal = np.asarray(ground_normal, dtype=np.float64)
         self.ground_normal, self.ground_offset = wp.vec3(*(normal / np.linalg.norm(normal))), float(ground_offset)
         self.terrain = terrain
-        self.num_limit_rows = dofs  # one joint-limit row per DOF, then three rows (normal, two friction) per contact
-        self._allocate_solver(dofs, 3 * max_contacts if contacts else 0)
+        self.num_dof_rows = 2 * dofs  # per DOF a joint-limit row, then per DOF a servo row; then three (normal, two friction) per contact
+        self._allocate_solver(self.num_dof_rows, 3 * max_contacts if contacts else 0)
         if contacts:
             self._allocate_contacts(max_contacts, self_collision)
         if fixed_gains:
@@ -133,12 +133,15 @@ class Simulator(Oracle):
     def _zeros(self, shape, dtype=float) -> wp.array:
         return wp.zeros(shape, dtype=dtype, device=self.device)
 
-    def _allocate_solver(self, limit_rows: int, contact_rows: int):
+    def _allocate_solver(self, dof_rows: int, contact_rows: int):
         """Servo, factor and constraint-row scratch; the velocity columns are the character's nv, then 6 per cube.
-        Rows are the limit rows (one per DOF), then the contact rows; only the contact rows have dense Jacobians."""
+        Rows are the limit rows and the servo rows (one each per DOF), then the contact rows; only the contact
+        rows have dense Jacobians."""
         n, nv, dofs, k = self.num_envs, self.character.nv, max(self.character.num_dofs, 1), self.num_projectiles
         columns = nv + 6 * k
         zeros = self._zeros
+        self.servo_torque = zeros((n, dofs))  # the explicit part τ, clamped
+        self.servo_gain = zeros((n, dofs))  # g = h kp + kd: the servo torque's derivative in −qd⁺
         self.applied_torque_array = zeros((n, dofs))
         self.inertia_diagonal = zeros((n, nv))
         self.rhs = zeros((n, nv))
@@ -148,7 +151,7 @@ class Simulator(Oracle):
         self.velocity = zeros((n, columns))
         self.limit_side = zeros((n, dofs), int)
         self._velocity_column = self.velocity.reshape((n, columns, 1))
-        rows = limit_rows + contact_rows
+        rows = dof_rows + contact_rows
         self.row_jacobian = zeros((n, max(contact_rows, 1), columns))
         self.row_active = zeros((n, rows), int)
         self.row_reference_velocity = zeros((n, rows))
@@ -159,6 +162,10 @@ class Simulator(Oracle):
         self.row_bias = zeros((n, rows))
         self.response = zeros((n, columns, 1))
         self.delassus = zeros((n, rows * rows))  # packed row_count × row_count
+        self.servo_schur = zeros((n, dofs * dofs))  # K = (h Γ)⁻¹ − A_SS over the servo rows, and its LU
+        self.servo_columns = zeros((n, rows * dofs))  # A_:S before condensation
+        self.servo_solve = zeros((n, dofs))
+        self.servo_unloaded = zeros((n, nv, nv))  # the symmetric part of G without the servos of the rows, eliminated
         self.target_momentum = zeros(n, wp.spatial_vector)
         self.projectile_transform_array = wp.array(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, k, 1)).astype(np.float32),
                                                    dtype=wp.transform, device=self.device)
@@ -313,7 +320,8 @@ class Simulator(Oracle):
 
     @property
     def applied_torque(self) -> torch.Tensor:
-        """(num_envs, num_dofs) explicit servo torque of the last substep, clamped to ±torque_limit (N·m)."""
+        """(num_envs, num_dofs) servo torque applied over the last substep (N·m), explicit and implicit parts
+        together, held within ±torque_limit by the servo rows (up to the solve's convergence)."""
         return self._view("applied_torque", self.applied_torque_array)
 
     @property
