@@ -180,15 +180,19 @@ def servo_rows(
     h: float,
     # scratch
     unloaded: wp.array3d(dtype=float),
-    # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF
+    # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF, and whether the env's solve must run (again)
     row_active: wp.array2d(dtype=int),
     row_reference_velocity: wp.array2d(dtype=float),
     row_impedance: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
+    rows_changed: wp.array(dtype=int),
 ):
     """Rows for the servos whose torque τ − g (v − qd) at `velocity` (the predicted end-of-step one) comes
-    within SERVO_BAND of the limit; as for the limit rows, a second pass (refine = 1) keeps the rows of the
-    first. A new row starts from the impulse h·clamp(τ − g Δ) of that prediction.
+    within SERVO_BAND of the limit; as for the limit rows, later passes (refine = 1, 2) keep the rows of
+    the earlier ones. The third pass only adds the servos that the second solve carried past their limits
+    (unloading a servo frees the motion it held, which can load another: 7 servos in a 300-step humanoid
+    stress run, up to 1.14× their limits), and only those envs solve again. A new row starts from the
+    impulse h·clamp(τ − g Δ) of its prediction.
 
     The solve then has those servos out of G, and G' = G − h Γ_S must stay positive definite in its
     symmetric part, or the condensed rows are not monotone and PGS diverges. That part is about
@@ -198,25 +202,27 @@ def servo_rows(
     servos out of G in its subtree go back and the elimination starts again."""
     env = wp.tid()
     dofs = servo_gain.shape[1]
-    count = int(0)
+    band = wp.where(refine == 2, 1.0, SERVO_BAND)
+    added = int(0)  # rows new to this substep's solves (all of them in the first pass)
     for i in range(dofs):
         r = dofs + i
         if refine == 0 or row_active[env, r] == 0:
             gain = servo_gain[env, i]
             torque = servo_torque[env, i] - gain * (velocity[env, 6 + i] - qd[env, 6 + i])
             limit = dof_torque_limit[i]
-            if gain > 0.0 and wp.abs(torque) > SERVO_BAND * limit:
+            if gain > 0.0 and wp.abs(torque) > band * limit:
                 if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
                     row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
                 row_active[env, r] = 1
                 row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
                 row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
+                added += 1
             else:
                 row_active[env, r] = 0
                 row_impulse[env, r] = 0.0
-        count += row_active[env, r]
-    if count == 0:
-        return
+    rows_changed[env] = wp.where(refine < 2 or added > 0, 1, 0)
+    if added == 0:
+        return  # the rows kept were checked when they came
     for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
         failed = symmetric_unloaded_factor(env, dofs, servo_gain, dof_armature, dof_parent, H, D, inertia_diagonal, coriolis_step, h,
                                            unloaded, row_active, row_impulse)
@@ -320,6 +326,7 @@ def constraint_response(
     projectile_mass: wp.array2d(dtype=float),
     projectile_size: wp.array2d(dtype=float),
     num_dof_rows: int,
+    rows_changed: wp.array(dtype=int),
     # scratch and outputs, over the active rows only, in the order gathered
     response: wp.array3d(dtype=float),
     row_index: wp.array2d(dtype=int),
@@ -329,8 +336,11 @@ def constraint_response(
 ):
     """Gathers the active rows (row_index[:row_count]) and builds, for those only, their biases
     J v_free − v_ref and the Delassus matrix A = J G⁻¹ Jᵀ, packed n × n (A[a, c] at a·n + c), one response
-    column G⁻¹ J_cᵀ at a time in `response` (a (num_envs, columns, 1) scratch)."""
+    column G⁻¹ J_cᵀ at a time in `response` (a (num_envs, columns, 1) scratch). Envs whose rows did not
+    change since their last solve keep it (as in the next three kernels)."""
     env = wp.tid()
+    if rows_changed[env] == 0:
+        return
     n = int(0)
     for r in range(row_active.shape[1]):
         if row_active[env, r] != 0:
@@ -365,6 +375,7 @@ def constrained_velocity(
     delassus: wp.array2d(dtype=float),
     servo_gain: wp.array2d(dtype=float),
     h: float,
+    rows_changed: wp.array(dtype=int),
     # output: the (num_envs, columns, 1) view of the velocity
     velocity: wp.array3d(dtype=float),
 ):
@@ -372,6 +383,8 @@ def constrained_velocity(
     its servo, which G still holds: its impulse in G is p plus h (g Δ − τ) = h g (J v⁺ − v_ref), the latter
     from the condensed rows (servo_condensation)."""
     env = wp.tid()
+    if rows_changed[env] == 0:
+        return
     n = row_count[env]
     dofs = servo_gain.shape[1]
     for i in range(velocity.shape[1]):
@@ -397,6 +410,7 @@ def servo_condensation(
     servo_gain: wp.array2d(dtype=float),
     h: float,
     num_dof_rows: int,
+    rows_changed: wp.array(dtype=int),
     # scratch
     schur: wp.array2d(dtype=float),
     servo_columns: wp.array2d(dtype=float),
@@ -409,6 +423,8 @@ def servo_condensation(
     rows: one block), K factored by LU without pivoting (its leading blocks are those of steps with fewer
     servos out of G, well posed as servo_rows checked)."""
     env = wp.tid()
+    if rows_changed[env] == 0:
+        return
     n = row_count[env]
     dofs = servo_gain.shape[1]
     first = int(0)
@@ -471,6 +487,7 @@ def projected_gauss_seidel(
     servo_gain: wp.array2d(dtype=float),
     dof_torque_limit: wp.array(dtype=float),
     h: float,
+    rows_changed: wp.array(dtype=int),
     # in/out: the warm start on entry
     row_impulse: wp.array2d(dtype=float),
 ):
@@ -479,6 +496,8 @@ def projected_gauss_seidel(
     compliance, onto ±h·torque_limit; a contact's normal impulse onto λ_n ≥ 0 and then its two friction
     impulses onto the disk |λ_t| ≤ μ λ_n (Coulomb)."""
     env = wp.tid()
+    if rows_changed[env] == 0:
+        return
     n = row_count[env]
     dofs = servo_gain.shape[1]
     for iteration in range(iterations):

@@ -4,7 +4,7 @@ the order they run (Simulator replays them, on CUDA as one graph per control ste
 A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
 the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × ([joint-limit rows] →
 servo rows → constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → servo condensation → PGS → constrained velocity) →
-applied servo torque →
+[servo rows past their limits → the same solve again, for the envs that got some] → applied servo torque →
 [contact impulses kept as warm starts, external ones added to the momentum target] → semi-implicit Euler
 of the character [and the cubes] → FK → spatial inertias → [momentum projection]. A control step ends
 with link velocities.
@@ -93,8 +93,9 @@ def record_substep(sim) -> list:
     if sim.contacts:
         launches += record_contacts(sim)
     if servos or sim.contacts:
-        for refine, predicted in ((0, sim.free_velocity), (1, sim.velocity)):
-            if limits:
+        passes = ((0, sim.free_velocity), (1, sim.velocity)) + (((2, sim.velocity),) if servos else ())
+        for refine, predicted in passes:
+            if limits and refine < 2:
                 launches.append(launch(sim, constraints.joint_limit_rows, n,
                                        [s.q, s.qd, predicted, refine, m.dof_lower, m.dof_upper, h, sim.limit_time_constant,
                                        LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
@@ -105,26 +106,27 @@ def record_substep(sim) -> list:
                                        [s.qd, predicted, refine, sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
                                        m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
                                        sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
-                                       [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse]))
+                                       [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
+                                       sim.rows_changed]))
             launches.append(launch(sim, constraints.constraint_response, n,
                                    [m.dof_parent, sim.factor, sim._free_velocity_column, sim.limit_side, sim.row_jacobian,
                                    sim.row_active, sim.row_reference_velocity, sim.projectile_mass, sim.projectile_size,
-                                   sim.num_dof_rows],
+                                   sim.num_dof_rows, sim.rows_changed],
                                    [sim.response, sim.row_index, sim.row_count, sim.row_bias, sim.delassus]))
             if servos:
                 launches.append(launch(sim, constraints.servo_condensation, n,
-                                       [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows,
+                                       [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_changed,
                                        sim.servo_schur, sim.servo_columns, sim.servo_solve],
                                        [sim.row_bias, sim.delassus]))
             launches += [
                 launch(sim, constraints.projected_gauss_seidel, n,
                        [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
-                       sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h],
+                       sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed],
                        [sim.row_impulse]),
                 launch(sim, constraints.constrained_velocity, n,
                        [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
                        sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_dof_rows,
-                       sim.row_bias, sim.delassus, sim.servo_gain, h],
+                       sim.row_bias, sim.delassus, sim.servo_gain, h, sim.rows_changed],
                        [sim._velocity_column]),
             ]
         velocity = sim.velocity
