@@ -411,7 +411,7 @@ def build_parser() -> argparse.ArgumentParser:
     conversion.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     conversion.set_defaults(run=command_convert)
 
-    stress_test = commands.add_parser("stress", help="random targets and gains on a character: NaN envs, penetration, limits")
+    stress_test = commands.add_parser("stress", help="random targets and gains on a character: NaN envs, penetration, joint and torque limits")
     stress_test.add_argument("--character", required=True, help="bundled character name or MJCF file")
     stress_test.add_argument("--envs", type=int, default=32)
     stress_test.add_argument("--steps", type=int, default=300, help="control steps (30 Hz)")

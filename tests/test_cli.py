@@ -83,6 +83,7 @@ def test_stress_reports_finite_envs_within_joint_limits():
     report = json.loads(result.stdout.strip().splitlines()[-1])
     assert report["env_steps"] == 160 and report["nonfinite_envs"] == 0 and report["cubes_thrown"] == 8
     assert report["worst_limit_violation_rad"] <= 0.05  # the simulator's documented limit tolerance
+    assert 0.0 < report["worst_torque_ratio"] <= 1.01  # servo torques within their limits
     assert 0.0 <= report["worst_penetration_m"] <= 0.02  # the stress bar
     assert report["worst_projectile_penetration_m"] > 0.0  # the cubes reached the character or the ground
     result = train("stress", "--character", "quadruped", "--steps", "0")

@@ -56,7 +56,8 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
     kp_max, kd_max = character.dof_array("stiffness_max"), character.dof_array("damping_max")
     shape = (envs, character.num_dofs)
     deepest = {kind: 0.0 for kind in sim.slots.ranges}
-    nonfinite, worst_limit, throws = 0, 0.0, 0
+    nonfinite, worst_limit, worst_torque, throws = 0, 0.0, 0.0, 0
+    torque_limit = torch.tensor(character.dof_array("torque_limit"), dtype=torch.float32, device=sim.q.device)
     if wp.get_device(sim.device).is_cuda:  # torch on Warp's stream: reads and resets are ordered with the kernels
         torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(sim.device)))
     for step in range(steps):
@@ -86,8 +87,10 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
         angles = sim.q.cpu().numpy()[good, 7:]
         if angles.size:
             worst_limit = max(worst_limit, float(np.maximum(lower - angles, angles - upper).max()))
+            # the servo torque applied over each control step's last substep, against its limit
+            worst_torque = max(worst_torque, float((sim.applied_torque[~bad].abs() / torque_limit).max()))
     return {"character": character.name, "envs": envs, "control_steps": steps, "env_steps": envs * steps,
             "terrain": terrain, "device": sim.device, "pgs_iterations": pgs_iterations, "cubes_thrown": throws, "nonfinite_envs": nonfinite,
             "worst_penetration_m": max(max(deepest.values()), 0.0),
             **{f"worst_{kind}_penetration_m": max(value, 0.0) for kind, value in deepest.items()},
-            "worst_limit_violation_rad": max(worst_limit, 0.0)}
+            "worst_limit_violation_rad": max(worst_limit, 0.0), "worst_torque_ratio": worst_torque}
