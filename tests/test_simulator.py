@@ -285,12 +285,14 @@ def test_joint_limits_hold_against_max_gain_drive_past_them(name, device, timest
     assert np.max(free.q.cpu().numpy()[0, 7:] - character.dof_array("upper")) > 10 * JOINT_LIMIT_TOLERANCE
 
 
-def test_total_servo_torque_holds_its_limit_under_impacts(device):
-    """Stress-like drive (targets redrawn each control step, gains 0, uniform or max) of a humanoid dropped
+@pytest.mark.parametrize("name", OURS)
+def test_total_servo_torque_holds_its_limit_under_impacts(name, device):
+    """Stress-like drive (targets redrawn each control step, gains 0, uniform or max) of a character dropped
     on the ground: the servo torque each DOF took over each substep, recovered from the equation of motion
     of the step as H Δ/h + C + θ D Δ + d qd⁺ − Jᵀλ/h (Δ = qd⁺ − qd, λ the limit and contact impulses), never
-    passes its limit by 1 %, and applied_torque reports it."""
-    character = load_character(CHARACTERS[0])
+    passes its limit by 1 %, and applied_torque reports it. (Before servo rows: 6.9× on the humanoid.)"""
+    character = load_character(name)
+    assert not character.dof_array("spring_stiffness").any()  # no passive spring torque to take out
     envs, rng = 4, np.random.default_rng(21)
     sim = Simulator(character, envs, device, contacts=True)
     q = np.tile(character.rest_q(), (envs, 1))
