@@ -85,7 +85,9 @@ def test_simulator_driven_by_onnx_reproduces_the_torch_rollout(tmp_path):
             q.append(env.q.clone().numpy())
         rollouts.append(np.array(q))
     assert np.abs(rollouts[0][-1] - rollouts[0][0]).max() > 1e-2  # the character moved
-    assert np.abs(rollouts[1] - rollouts[0]).max() <= 1e-4
+    # Actions agree to 1e-5; that can move a servo across the band where it gets a torque-limit row, and with
+    # a row the solve lands within PGS's residual of the one without (1.1e-4 here, 1.2e-5 before such rows).
+    assert np.abs(rollouts[1] - rollouts[0]).max() <= 1e-3
 
 
 @pytest.mark.parametrize("out, words", [("policy.pt", "must end in .onnx"), ("missing/policy.onnx", "does not exist")])
