@@ -286,14 +286,15 @@ def add_row(
     limit_side: wp.array2d(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
     x: wp.array3d(dtype=float),
+    column: int,
 ):
-    """x[:, 0] += scale · J_rᵀ."""
+    """x[:, column] += scale · J_rᵀ."""
     if r < num_dof_rows:
-        column = 6 + r % limit_side.shape[1]
-        x[env, column, 0] = x[env, column, 0] + scale * dof_row_sign(env, r, limit_side)
+        dof = 6 + r % limit_side.shape[1]
+        x[env, dof, column] = x[env, dof, column] + scale * dof_row_sign(env, r, limit_side)
     else:
         for i in range(row_jacobian.shape[2]):
-            x[env, i, 0] = x[env, i, 0] + scale * row_jacobian[env, r - num_dof_rows, i]
+            x[env, i, column] = x[env, i, column] + scale * row_jacobian[env, r - num_dof_rows, i]
 
 
 @wp.func
@@ -304,40 +305,33 @@ def inverse_mass_solve(
     projectile_mass: wp.array2d(dtype=float),
     projectile_size: wp.array2d(dtype=float),
     x: wp.array3d(dtype=float),
+    column: int,
 ):
-    """x[:, 0] ← blockdiag(G, cubes' mass matrices)⁻¹ x[:, 0]: the character's columns by the LU of G,
+    """x[:, column] ← blockdiag(G, cubes' mass matrices)⁻¹ x[:, column]: the character's columns by the LU of G,
     the cubes' (which follow its nv) by their inverse masses."""
     nv = factor.shape[1]
-    lu_solve(factor[env], dof_parent, x[env], 0)
+    lu_solve(factor[env], dof_parent, x[env], column)
     for i in range(nv, x.shape[1]):
         cube = (i - nv) // 6
-        x[env, i, 0] = x[env, i, 0] * projectile_inverse_inertia(projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
+        x[env, i, column] = x[env, i, column] * projectile_inverse_inertia(projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
 
 
 @wp.kernel
-def constraint_response(
-    dof_parent: wp.array(dtype=int),
-    factor: wp.array3d(dtype=float),
+def gather_rows(
     free_velocity: wp.array3d(dtype=float),
     limit_side: wp.array2d(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
     row_active: wp.array2d(dtype=int),
     row_reference_velocity: wp.array2d(dtype=float),
-    projectile_mass: wp.array2d(dtype=float),
-    projectile_size: wp.array2d(dtype=float),
     num_dof_rows: int,
     rows_changed: wp.array(dtype=int),
-    # scratch and outputs, over the active rows only, in the order gathered
-    response: wp.array3d(dtype=float),
+    # outputs, over the active rows only, in the order gathered
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     row_bias: wp.array2d(dtype=float),
-    delassus: wp.array2d(dtype=float),
 ):
-    """Gathers the active rows (row_index[:row_count]) and builds, for those only, their biases
-    J v_free − v_ref and the Delassus matrix A = J G⁻¹ Jᵀ, packed n × n (A[a, c] at a·n + c), one response
-    column G⁻¹ J_cᵀ at a time in `response` (a (num_envs, columns, 1) scratch). Envs whose rows did not
-    change since their last solve keep it (as in the next three kernels)."""
+    """Gathers the active rows (row_index[:row_count]) and their biases J v_free − v_ref. Envs whose rows
+    did not change since their last solve keep it (as in the kernels that follow)."""
     env = wp.tid()
     if rows_changed[env] == 0:
         return
@@ -345,17 +339,40 @@ def constraint_response(
     for r in range(row_active.shape[1]):
         if row_active[env, r] != 0:
             row_index[env, n] = r
+            row_bias[env, n] = row_times(env, r, num_dof_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
             n += 1
     row_count[env] = n
-    for c in range(n):
-        r = row_index[env, c]
-        row_bias[env, c] = row_times(env, r, num_dof_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
-        for i in range(response.shape[1]):
-            response[env, i, 0] = 0.0
-        add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, response)
-        inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, response)
-        for a in range(n):
-            delassus[env, a * n + c] = row_times(env, row_index[env, a], num_dof_rows, limit_side, row_jacobian, response, 0)
+
+
+@wp.kernel
+def constraint_response(
+    dof_parent: wp.array(dtype=int),
+    factor: wp.array3d(dtype=float),
+    limit_side: wp.array2d(dtype=int),
+    row_jacobian: wp.array3d(dtype=float),
+    projectile_mass: wp.array2d(dtype=float),
+    projectile_size: wp.array2d(dtype=float),
+    num_dof_rows: int,
+    rows_changed: wp.array(dtype=int),
+    row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
+    # scratch and output
+    response: wp.array3d(dtype=float),
+    delassus: wp.array2d(dtype=float),
+):
+    """Column c of the Delassus matrix A = J G⁻¹ Jᵀ of the gathered rows, packed n × n (A[a, c] at a·n + c),
+    from the response column G⁻¹ J_cᵀ in response[env, :, c]: one thread per (env, row), so that an env's
+    columns are solved side by side (their loads of an env's factor are shared, their stores adjacent)."""
+    env, c = wp.tid()
+    n = row_count[env]
+    if rows_changed[env] == 0 or c >= n:
+        return
+    for i in range(response.shape[1]):
+        response[env, i, c] = 0.0
+    add_row(env, row_index[env, c], 1.0, num_dof_rows, limit_side, row_jacobian, response, c)
+    inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, response, c)
+    for a in range(n):
+        delassus[env, a * n + c] = row_times(env, row_index[env, a], num_dof_rows, limit_side, row_jacobian, response, c)
 
 
 @wp.kernel
@@ -397,8 +414,8 @@ def constrained_velocity(
             for c in range(n):
                 error += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
             impulse += h * servo_gain[env, r - dofs] * error
-        add_row(env, r, impulse, num_dof_rows, limit_side, row_jacobian, velocity)
-    inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, velocity)
+        add_row(env, r, impulse, num_dof_rows, limit_side, row_jacobian, velocity, 0)
+    inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, velocity, 0)
     for i in range(velocity.shape[1]):
         velocity[env, i, 0] = velocity[env, i, 0] + free_velocity[env, i]
 
@@ -491,7 +508,7 @@ def projected_gauss_seidel(
     # in/out: the warm start on entry
     row_impulse: wp.array2d(dtype=float),
 ):
-    """Gauss–Seidel sweeps over the active rows (gathered by constraint_response, servo rows condensed by
+    """Gauss–Seidel sweeps over the active rows (gathered by gather_rows, servo rows condensed by
     servo_condensation). Limit impulses are projected onto λ ≥ 0; a servo row's, regularised by its servo's
     compliance, onto ±h·torque_limit; a contact's normal impulse onto λ_n ≥ 0 and then its two friction
     impulses onto the disk |λ_t| ≤ μ λ_n (Coulomb)."""

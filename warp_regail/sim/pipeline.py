@@ -108,11 +108,16 @@ def record_substep(sim) -> list:
                                        sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
                                        [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
                                        sim.rows_changed]))
-            launches.append(launch(sim, constraints.constraint_response, n,
-                                   [m.dof_parent, sim.factor, sim._free_velocity_column, sim.limit_side, sim.row_jacobian,
-                                   sim.row_active, sim.row_reference_velocity, sim.projectile_mass, sim.projectile_size,
-                                   sim.num_dof_rows, sim.rows_changed],
-                                   [sim.response, sim.row_index, sim.row_count, sim.row_bias, sim.delassus]))
+            launches += [
+                launch(sim, constraints.gather_rows, n,
+                       [sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
+                       sim.row_reference_velocity, sim.num_dof_rows, sim.rows_changed],
+                       [sim.row_index, sim.row_count, sim.row_bias]),
+                launch(sim, constraints.constraint_response, (n, sim.row_active.shape[1]),
+                       [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
+                       sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count],
+                       [sim.response, sim.delassus]),
+            ]
             if servos:
                 launches.append(launch(sim, constraints.servo_condensation, n,
                                        [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_changed,
