@@ -272,6 +272,25 @@ def applied_servo_torque(
         applied_torque[env, i] = servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
 
 
+@wp.func
+def dof_link(j: int, link_dof_start: wp.array(dtype=int), link_dof_count: wp.array(dtype=int)):
+    """The link that owns column j of qd."""
+    if j < 6:
+        return 0
+    for link in range(1, link_dof_start.shape[0]):
+        if j - 6 >= link_dof_start[link] and j - 6 < link_dof_start[link] + link_dof_count[link]:
+            return link
+    return -1
+
+
+@wp.func
+def ancestor_or_self(ancestor: int, link: int, link_parent: wp.array(dtype=int)):
+    i = link
+    while i > ancestor:  # parents come before their children
+        i = link_parent[i]
+    return i == ancestor
+
+
 @wp.kernel
 def bias_velocity_derivative(
     qd: wp.array2d(dtype=float),
@@ -290,73 +309,55 @@ def bias_velocity_derivative(
     dof_wrench: wp.array3d(dtype=wp.spatial_vector),
     D: wp.array3d(dtype=float),
 ):
-    """Forward-mode RNEA in qd (MuJoCo's mjd_rne_vel): a link's velocity depends on the DOFs of its
-    ancestors and itself only, ∂V_i/∂qd_j = S_j, so per link we carry ∂A_i/∂qd_j and ∂f_i/∂qd_j for
-    those j; subtree sums of ∂f then give D[c, j] = ∂C_c/∂qd_j = S_c · Σ_subtree ∂f/∂qd_j."""
-    env = wp.tid()
+    """Column j of D = ∂C/∂qd by forward-mode RNEA in qd_j (MuJoCo's mjd_rne_vel), one thread per (env, j):
+    a link's velocity depends on the DOFs of its ancestors and itself only, ∂V_i/∂qd_j = S_j, so only the
+    subtree of j's link carries ∂A_i/∂qd_j and ∂f_i/∂qd_j; their subtree sums give D[c, j] = S_c · Σ ∂f/∂qd_j."""
+    env, j = wp.tid()
     num_links = link_parent.shape[0]
-    nv = qd.shape[1]
+    owner = dof_link(j, link_dof_start, link_dof_count)
+    own = j - dof_column(owner, 0, link_dof_start)  # j is the own-th DOF of its link
+    carried = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
     for link in range(num_links):
-        for j in range(nv):
+        acceleration = wp.spatial_vector()
+        wrench = wp.spatial_vector()
+        if ancestor_or_self(owner, link, link_parent):
             if link == 0:
-                dof_bias_acceleration[env, link, j] = wp.spatial_vector()
+                # Root: the rotations' bias (0, v) ×ₘ S_k qd_k depends on the translation rates and on qd_k.
+                if j < 3:
+                    for k in range(3, 6):
+                        motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+                        acceleration += motion_cross(carried, motion * qd[env, k])
+                else:
+                    linear = wp.spatial_vector(wp.vec3(0.0), wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2]))
+                    acceleration += motion_cross(linear, carried)
             else:
-                dof_bias_acceleration[env, link, j] = dof_bias_acceleration[env, link_parent[link], j]
-            dof_wrench[env, link, j] = wp.spatial_vector()
-        if link == 0:
-            # Root: the rotations' bias (0, v) ×ₘ S_k qd_k depends on the translation rates and on qd_k.
-            linear = wp.spatial_vector(wp.vec3(0.0), wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2]))
-            for k in range(3, 6):
-                motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                joint = motion * qd[env, k]
-                for j in range(3):
-                    carried = dof_motion(env, 0, j, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                    dof_bias_acceleration[env, 0, j] = dof_bias_acceleration[env, 0, j] + motion_cross(carried, joint)
-                dof_bias_acceleration[env, 0, k] = dof_bias_acceleration[env, 0, k] + motion_cross(linear, motion)
-        else:
-            velocity = link_spatial_velocity[env, link_parent[link]]
-            for k in range(link_dof_count[link]):
-                motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                column = dof_column(link, k, link_dof_start)
-                joint = motion * qd[env, column]
-                # A += V_before ×ₘ S_k qd_k, and V_before = Σ S_j qd_j over the ancestors' DOFs and this joint's j < k.
-                ancestor = link_parent[link]
-                while ancestor >= 0:
-                    for a in range(dof_count(ancestor, link_dof_count)):
-                        j = dof_column(ancestor, a, link_dof_start)
-                        carried = dof_motion(env, ancestor, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                        dof_bias_acceleration[env, link, j] = dof_bias_acceleration[env, link, j] + motion_cross(carried, joint)
-                    ancestor = link_parent[ancestor]
-                for a in range(k):
-                    j = dof_column(link, a, link_dof_start)
-                    carried = dof_motion(env, link, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                    dof_bias_acceleration[env, link, j] = dof_bias_acceleration[env, link, j] + motion_cross(carried, joint)
-                dof_bias_acceleration[env, link, column] = dof_bias_acceleration[env, link, column] + motion_cross(velocity, motion)
-                velocity += joint
-        mass = link_mass[link]
-        moment = link_moment[env, link]
-        rot_inertia = link_rot_inertia[env, link]
-        velocity = link_spatial_velocity[env, link]
-        momentum = inertia_times(mass, moment, rot_inertia, velocity)
-        ancestor = link
-        while ancestor >= 0:
-            for a in range(dof_count(ancestor, link_dof_count)):
-                j = dof_column(ancestor, a, link_dof_start)
-                motion = dof_motion(env, ancestor, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                dof_wrench[env, link, j] = (inertia_times(mass, moment, rot_inertia, dof_bias_acceleration[env, link, j])
-                                            + force_cross(motion, momentum)
-                                            + force_cross(velocity, inertia_times(mass, moment, rot_inertia, motion)))
-            ancestor = link_parent[ancestor]
+                acceleration = dof_bias_acceleration[env, link_parent[link], j]
+                velocity = link_spatial_velocity[env, link_parent[link]]
+                for k in range(link_dof_count[link]):
+                    motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+                    joint = motion * qd[env, dof_column(link, k, link_dof_start)]
+                    # A += V_before ×ₘ S_k qd_k, and V_before = Σ S_j qd_j over the ancestors' DOFs and this joint's j < k.
+                    if owner != link or own < k:
+                        acceleration += motion_cross(carried, joint)
+                    if owner == link and own == k:
+                        acceleration += motion_cross(velocity, motion)
+                    velocity += joint
+            mass = link_mass[link]
+            moment = link_moment[env, link]
+            rot_inertia = link_rot_inertia[env, link]
+            velocity = link_spatial_velocity[env, link]
+            wrench = (inertia_times(mass, moment, rot_inertia, acceleration)
+                      + force_cross(carried, inertia_times(mass, moment, rot_inertia, velocity))
+                      + force_cross(velocity, inertia_times(mass, moment, rot_inertia, carried)))
+        dof_bias_acceleration[env, link, j] = acceleration
+        dof_wrench[env, link, j] = wrench
     for link in range(num_links - 1, 0, -1):
         parent = link_parent[link]
-        for j in range(nv):
-            dof_wrench[env, parent, j] = dof_wrench[env, parent, j] + dof_wrench[env, link, j]
+        dof_wrench[env, parent, j] = dof_wrench[env, parent, j] + dof_wrench[env, link, j]
     for link in range(num_links):
         for k in range(dof_count(link, link_dof_count)):
             motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-            row = dof_column(link, k, link_dof_start)
-            for j in range(nv):
-                D[env, row, j] = wp.dot(motion, dof_wrench[env, link, j])
+            D[env, dof_column(link, k, link_dof_start), j] = wp.dot(motion, dof_wrench[env, link, j])
 
 
 @wp.func

@@ -53,7 +53,7 @@ def record_dynamics(sim) -> list:
                [s.qd, sim.gravity, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
                s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, c.link_force, c.link_torque],
                [s.link_spatial_velocity, s.link_bias_acceleration, s.link_wrench, s.bias_force]),
-        launch(sim, dynamics.bias_velocity_derivative, n,
+        launch(sim, dynamics.bias_velocity_derivative, (n, sim.character.nv),
                [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
                s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity],
                [s.dof_bias_acceleration, s.dof_wrench, s.bias_velocity_derivative]),
