@@ -146,29 +146,39 @@ def bias_forces(
             link_wrench[env, link_parent[link]] = link_wrench[env, link_parent[link]] + wrench
 
 
+@wp.func
+def dof_link(j: int, link_dof_start: wp.array(dtype=int), link_dof_count: wp.array(dtype=int)):
+    """The link that owns column j of qd."""
+    if j < 6:
+        return 0
+    for link in range(1, link_dof_start.shape[0]):
+        if j - 6 >= link_dof_start[link] and j - 6 < link_dof_start[link] + link_dof_count[link]:
+            return link
+    return -1
+
+
+@wp.func
+def ancestor_or_self(ancestor: int, link: int, link_parent: wp.array(dtype=int)):
+    i = link
+    while i > ancestor:  # parents come before their children
+        i = link_parent[i]
+    return i == ancestor
+
+
 @wp.kernel
-def mass_matrix(
+def composite_inertias(
     link_parent: wp.array(dtype=int),
-    link_dof_start: wp.array(dtype=int),
-    link_dof_count: wp.array(dtype=int),
     link_mass: wp.array(dtype=float),
-    dof_armature: wp.array(dtype=float),
-    link_transform: wp.array2d(dtype=wp.transform),
-    dof_anchor_world: wp.array2d(dtype=wp.vec3),
-    dof_axis_world: wp.array2d(dtype=wp.vec3),
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
-    # scratch and outputs
+    # outputs
     composite_mass: wp.array2d(dtype=float),
     composite_moment: wp.array2d(dtype=wp.vec3),
     composite_inertia: wp.array2d(dtype=wp.mat33),
-    H: wp.array3d(dtype=float),
 ):
-    """Recursive CRBA: subtree inertias accumulated leaf to root, then H[i, j] = S_iᵀ I_subtree S_j for
-    every DOF j of a link and every DOF i of that link or an ancestor; all others are zero."""
+    """Subtree inertias, accumulated leaf to root (the first half of CRBA)."""
     env = wp.tid()
     num_links = link_parent.shape[0]
-    nv = H.shape[1]
     for link in range(num_links):
         composite_mass[env, link] = link_mass[link]
         composite_moment[env, link] = link_moment[env, link]
@@ -178,29 +188,44 @@ def mass_matrix(
         composite_mass[env, parent] = composite_mass[env, parent] + composite_mass[env, link]
         composite_moment[env, parent] = composite_moment[env, parent] + composite_moment[env, link]
         composite_inertia[env, parent] = composite_inertia[env, parent] + composite_inertia[env, link]
-    for i in range(nv):
-        for j in range(nv):
-            H[env, i, j] = 0.0
-    for link in range(num_links):
-        mass = composite_mass[env, link]
-        moment = composite_moment[env, link]
-        rot_inertia = composite_inertia[env, link]
-        for k in range(dof_count(link, link_dof_count)):
-            column = dof_column(link, k, link_dof_start)
-            force = inertia_times(mass, moment, rot_inertia, dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world))
-            ancestor = link
-            while ancestor >= 0:
-                count = dof_count(ancestor, link_dof_count)
-                if ancestor == link:
-                    count = k + 1
-                for a in range(count):
-                    row = dof_column(ancestor, a, link_dof_start)
-                    value = wp.dot(dof_motion(env, ancestor, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world), force)
-                    H[env, row, column] = value
-                    H[env, column, row] = value
-                ancestor = link_parent[ancestor]
-    for i in range(dof_armature.shape[0]):
-        H[env, 6 + i, 6 + i] = H[env, 6 + i, 6 + i] + dof_armature[i]
+
+
+@wp.kernel
+def mass_matrix(
+    link_parent: wp.array(dtype=int),
+    link_dof_start: wp.array(dtype=int),
+    link_dof_count: wp.array(dtype=int),
+    dof_armature: wp.array(dtype=float),
+    link_transform: wp.array2d(dtype=wp.transform),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_axis_world: wp.array2d(dtype=wp.vec3),
+    composite_mass: wp.array2d(dtype=float),
+    composite_moment: wp.array2d(dtype=wp.vec3),
+    composite_inertia: wp.array2d(dtype=wp.mat33),
+    # output
+    H: wp.array3d(dtype=float),
+):
+    """Column j of the CRBA mass matrix, one thread per (env, j): H[i, j] = S_iᵀ I_subtree S_j with the
+    subtree of the deeper of the two DOFs, where one DOF is the other's or an ancestor's; all others are zero."""
+    env, j = wp.tid()
+    owner = dof_link(j, link_dof_start, link_dof_count)
+    own = j - dof_column(owner, 0, link_dof_start)
+    motion = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+    force = inertia_times(composite_mass[env, owner], composite_moment[env, owner], composite_inertia[env, owner], motion)
+    for link in range(link_parent.shape[0]):
+        above = ancestor_or_self(link, owner, link_parent)
+        below = ancestor_or_self(owner, link, link_parent)
+        for a in range(dof_count(link, link_dof_count)):
+            row = dof_column(link, a, link_dof_start)
+            value = float(0.0)
+            if above and (link != owner or a <= own):
+                value = wp.dot(dof_motion(env, link, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world), force)
+            elif below:
+                other = dof_motion(env, link, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+                value = wp.dot(motion, inertia_times(composite_mass[env, link], composite_moment[env, link], composite_inertia[env, link], other))
+            if row == j and j >= 6:
+                value += dof_armature[j - 6]
+            H[env, row, j] = value
 
 
 @wp.kernel
@@ -270,25 +295,6 @@ def applied_servo_torque(
         applied_torque[env, i] = row_impulse[env, r] / h
     else:
         applied_torque[env, i] = servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
-
-
-@wp.func
-def dof_link(j: int, link_dof_start: wp.array(dtype=int), link_dof_count: wp.array(dtype=int)):
-    """The link that owns column j of qd."""
-    if j < 6:
-        return 0
-    for link in range(1, link_dof_start.shape[0]):
-        if j - 6 >= link_dof_start[link] and j - 6 < link_dof_start[link] + link_dof_count[link]:
-            return link
-    return -1
-
-
-@wp.func
-def ancestor_or_self(ancestor: int, link: int, link_parent: wp.array(dtype=int)):
-    i = link
-    while i > ancestor:  # parents come before their children
-        i = link_parent[i]
-    return i == ancestor
 
 
 @wp.kernel

@@ -57,10 +57,12 @@ def record_dynamics(sim) -> list:
                [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
                s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity],
                [s.dof_bias_acceleration, s.dof_wrench, s.bias_velocity_derivative]),
-        launch(sim, dynamics.mass_matrix, n,
-               [m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, m.dof_armature, s.link_transform,
-               s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia],
-               [s.composite_mass, s.composite_moment, s.composite_inertia, s.mass_matrix]),
+        launch(sim, dynamics.composite_inertias, n, [m.link_parent, m.link_mass, s.link_moment, s.link_rot_inertia],
+               [s.composite_mass, s.composite_moment, s.composite_inertia]),
+        launch(sim, dynamics.mass_matrix, (n, sim.character.nv),
+               [m.link_parent, m.link_dof_start, m.link_dof_count, m.dof_armature, s.link_transform, s.dof_anchor_world,
+               s.dof_axis_world, s.composite_mass, s.composite_moment, s.composite_inertia],
+               [s.mass_matrix]),
     ]
 
 
