@@ -40,6 +40,7 @@ wp.set_module_options({"enable_backward": False})  # forward simulation only: no
 from .dynamics import dof_motion, lu_solve
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
+PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
 
@@ -517,7 +518,11 @@ def projected_gauss_seidel(
         return
     n = row_count[env]
     dofs = servo_gain.shape[1]
+    settled = bool(False)
     for iteration in range(iterations):
+        last = settled or iteration == iterations - 1
+        change = float(0.0)
+        size = float(0.0)
         for a in range(n):
             r = row_index[env, a]
             diagonal = delassus[env, a * n + a]
@@ -528,6 +533,7 @@ def projected_gauss_seidel(
             for c in range(n):
                 residual += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
             updated = impulse - residual / (diagonal + regulariser)
+            previous = row_impulse[env, r]
             slot = (r - num_dof_rows) % 3
             if r < dofs:
                 row_impulse[env, r] = wp.max(updated, 0.0)
@@ -540,7 +546,7 @@ def projected_gauss_seidel(
                 # pressed (friction at μλ_n) and slack (λ_n = 0, friction 0) and stop in either. In the last
                 # sweep the normal keeps at least the |λ_t|/μ its friction needs: both phases end pressed.
                 lowest = float(0.0)
-                if iteration == iterations - 1 and friction > 0.0:
+                if last and friction > 0.0:
                     lowest = wp.length(wp.vec2(row_impulse[env, r + 1], row_impulse[env, r + 2])) / friction
                 row_impulse[env, r] = wp.max(updated, lowest)
             else:
@@ -549,10 +555,17 @@ def projected_gauss_seidel(
                 row_impulse[env, r] = wp.clamp(updated, -bound, bound)
                 if slot == 2:
                     tangent = wp.vec2(row_impulse[env, r - 1], row_impulse[env, r])
-                    size = wp.length(tangent)
-                    if size > bound and size > 0.0:
-                        row_impulse[env, r - 1] = tangent[0] * bound / size
-                        row_impulse[env, r] = tangent[1] * bound / size
+                    length = wp.length(tangent)
+                    if length > bound and length > 0.0:
+                        row_impulse[env, r - 1] = tangent[0] * bound / length
+                        row_impulse[env, r] = tangent[1] * bound / length
+            change = wp.max(change, wp.abs(row_impulse[env, r] - previous))
+            size = wp.max(size, wp.abs(row_impulse[env, r]))
+        if last:
+            break
+        # Warm-started solves mostly settle in a few sweeps: once no impulse moves by more than PGS_TOLERANCE
+        # of the largest, one more sweep (the last, with its cone fix) ends the solve.
+        settled = change <= PGS_TOLERANCE * size
 
 
 @wp.func
