@@ -506,6 +506,8 @@ def projected_gauss_seidel(
     dof_torque_limit: wp.array(dtype=float),
     h: float,
     rows_changed: wp.array(dtype=int),
+    # scratch: the impulses of the gathered rows, in their order (contiguous loads in the sweeps)
+    impulse: wp.array2d(dtype=float),
     # in/out: the warm start on entry
     row_impulse: wp.array2d(dtype=float),
 ):
@@ -518,6 +520,8 @@ def projected_gauss_seidel(
         return
     n = row_count[env]
     dofs = servo_gain.shape[1]
+    for a in range(n):
+        impulse[env, a] = row_impulse[env, row_index[env, a]]
     settled = bool(False)
     for iteration in range(iterations):
         last = settled or iteration == iterations - 1
@@ -528,44 +532,44 @@ def projected_gauss_seidel(
             diagonal = delassus[env, a * n + a]
             impedance = row_impedance[env, r]
             regulariser = (1.0 - impedance) / impedance * diagonal
-            impulse = row_impulse[env, r]
-            residual = row_bias[env, a] + regulariser * impulse
+            previous = impulse[env, a]
+            residual = row_bias[env, a] + regulariser * previous
             for c in range(n):
-                residual += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
-            updated = impulse - residual / (diagonal + regulariser)
-            previous = row_impulse[env, r]
-            slot = (r - num_dof_rows) % 3
+                residual += delassus[env, a * n + c] * impulse[env, c]
+            updated = previous - residual / (diagonal + regulariser)
+            slot = (r - num_dof_rows) % 3  # a contact's three rows are gathered together: a − slot is its normal
             if r < dofs:
-                row_impulse[env, r] = wp.max(updated, 0.0)
+                impulse[env, a] = wp.max(updated, 0.0)
             elif r < num_dof_rows:
                 compliance = 1.0 / (h * servo_gain[env, r - dofs])  # the servo's own softness: p = h (τ − g Δ) inside the box
                 bound = h * dof_torque_limit[r - dofs]
-                row_impulse[env, r] = wp.clamp(impulse - (residual + compliance * impulse) / (diagonal + compliance), -bound, bound)
+                impulse[env, a] = wp.clamp(previous - (residual + compliance * previous) / (diagonal + compliance), -bound, bound)
             elif slot == 0:
                 # Where friction levers a limb out of the ground (μ|A_nt| > A_nn), sweeps alternate between
                 # pressed (friction at μλ_n) and slack (λ_n = 0, friction 0) and stop in either. In the last
                 # sweep the normal keeps at least the |λ_t|/μ its friction needs: both phases end pressed.
                 lowest = float(0.0)
                 if last and friction > 0.0:
-                    lowest = wp.length(wp.vec2(row_impulse[env, r + 1], row_impulse[env, r + 2])) / friction
-                row_impulse[env, r] = wp.max(updated, lowest)
+                    lowest = wp.length(wp.vec2(impulse[env, a + 1], impulse[env, a + 2])) / friction
+                impulse[env, a] = wp.max(updated, lowest)
             else:
-                normal = r - slot
-                bound = friction * row_impulse[env, normal]
-                row_impulse[env, r] = wp.clamp(updated, -bound, bound)
+                bound = friction * impulse[env, a - slot]
+                impulse[env, a] = wp.clamp(updated, -bound, bound)
                 if slot == 2:
-                    tangent = wp.vec2(row_impulse[env, r - 1], row_impulse[env, r])
+                    tangent = wp.vec2(impulse[env, a - 1], impulse[env, a])
                     length = wp.length(tangent)
                     if length > bound and length > 0.0:
-                        row_impulse[env, r - 1] = tangent[0] * bound / length
-                        row_impulse[env, r] = tangent[1] * bound / length
-            change = wp.max(change, wp.abs(row_impulse[env, r] - previous))
-            size = wp.max(size, wp.abs(row_impulse[env, r]))
+                        impulse[env, a - 1] = tangent[0] * bound / length
+                        impulse[env, a] = tangent[1] * bound / length
+            change = wp.max(change, wp.abs(impulse[env, a] - previous))
+            size = wp.max(size, wp.abs(impulse[env, a]))
         if last:
             break
         # Warm-started solves mostly settle in a few sweeps: once no impulse moves by more than PGS_TOLERANCE
         # of the largest, one more sweep (the last, with its cone fix) ends the solve.
         settled = change <= PGS_TOLERANCE * size
+    for a in range(n):
+        row_impulse[env, row_index[env, a]] = impulse[env, a]
 
 
 @wp.func

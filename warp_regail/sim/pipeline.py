@@ -128,7 +128,8 @@ def record_substep(sim) -> list:
             launches += [
                 launch(sim, constraints.projected_gauss_seidel, n,
                        [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
-                       sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed],
+                       sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed,
+                       sim.gathered_impulse],
                        [sim.row_impulse]),
                 launch(sim, constraints.constrained_velocity, n,
                        [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,

@@ -160,6 +160,7 @@ class Simulator(Oracle):
         self.row_index = zeros((n, rows), int)  # the active rows, gathered once per solve, and their count
         self.row_count = zeros(n, int)
         self.row_bias = zeros((n, rows))
+        self.gathered_impulse = zeros((n, rows))  # PGS works on the gathered rows' impulses
         self.response = zeros((n, columns, rows))  # column a: G⁻¹ J_aᵀ of gathered row a
         self.delassus = zeros((n, rows * rows))  # packed row_count × row_count
         self.servo_schur = zeros((n, dofs * dofs))  # K = (h Γ)⁻¹ − A_SS over the servo rows, and its LU
