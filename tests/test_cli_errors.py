@@ -12,8 +12,9 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 import train as cli  # noqa: E402  (train.py at the root is the command line, not a package)
+from warp_regail.tools import arguments as cli_arguments  # noqa: E402  (its parser and checks)
 
-NO_GPU = cli.cuda_device_count() == 0
+NO_GPU = cli_arguments.cuda_device_count() == 0
 GOALS = {"speed.json": '[{"t": 0, "speed": "fast"}]', "negative.json": '[{"t": -1, "speed": 1.0}]',
          "hand.json": '[{"t": 0, "hand": [1, 2]}]', "notjson.json": '[{"t": 0,', "empty.json": "[]",
          "bool.json": '[{"t": 0, "speed": true}]', "throw.json": '[{"t": 0, "throw": {"mass": -1}}]',
@@ -153,8 +154,22 @@ def test_the_command_line_names_the_package_constants_it_checks_against():
     from warp_regail.runner import CHECKPOINT, POLICY
     from warp_regail.tools.ship import FILES
 
-    assert set(cli.USD_EXTENSIONS) == set(EXTENSIONS) and (cli.CHECKPOINT, cli.POLICY) == (CHECKPOINT, POLICY)
-    assert set(cli.SHIPPED_FILES) == set(FILES)
+    assert set(cli_arguments.USD_EXTENSIONS) == set(EXTENSIONS) and (cli_arguments.CHECKPOINT, cli_arguments.POLICY) == (CHECKPOINT, POLICY)
+    assert set(cli_arguments.SHIPPED_FILES) == set(FILES)
+
+
+def test_parsing_and_checking_import_neither_torch_nor_warp(tmp_path):
+    """train.py, its parser and a command's checks stay light: the errors above come before torch or warp load."""
+    goals = tmp_path / "goals.json"
+    goals.write_text(GOALS["ok.json"])
+    (tmp_path / "config.yaml").write_text("")
+    (tmp_path / "checkpoint.pt").write_text("")
+    code = (f"import sys; sys.path.insert(0, {ROOT!r}); import train; "
+            f"args = train.build_parser().parse_args(['play', '--run-dir', {str(tmp_path)!r}, '--goals', {str(goals)!r}, "
+            f"'--out', {str(tmp_path / 'x.usd')!r}]); args.check(args); "
+            "print(sorted(name for name in ('torch', 'warp') if name in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 0 and result.stdout.strip() == "[]", result.stderr
 
 
 def test_a_corrupt_checkpoint_is_named_without_torch_advice(tmp_path):

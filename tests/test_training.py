@@ -167,7 +167,7 @@ def test_ppo_learns_to_hold_a_joint_on_our_simulator():
 
 def test_every_preset_loads_and_names_its_task():
     """One command per task and ablation: train --task NAME finds configs/humanoid_NAME.yaml."""
-    from train import config_path
+    from warp_regail.tools.arguments import config_path
 
     names = [f[len("humanoid_"):-len(".yaml")] for f in os.listdir(os.path.join(ROOT, "configs"))
              if f.startswith("humanoid_") and f.endswith(".yaml") and not f.endswith("_cpu.yaml")]
