@@ -253,7 +253,7 @@ def stable_pd(
     implicit part enters H~ = H + diag(h (kd + d) + h² kp). The servo torque over the step is
     τ − g (qd⁺ − qd) with the explicit torque τ = kp (q* − q − h qd) − kd qd, clamped to ±torque_limit, and
     g = h kp + kd; the constraint solve holds that total within the limit by servo rows
-    (constraints.servo_rows), since the implicit part alone passes it many times over under impacts.
+    (servo_limits.servo_rows), since the implicit part alone passes it many times over under impacts.
     Passive joint forces are MuJoCo's qfrc_passive: damping −d qd and the spring −k (q − q_ref), the spring
     stable like the servo (on q + h qd, h² k in H~), the damping implicit (h d in H~)."""
     env, column = wp.tid()
@@ -288,7 +288,7 @@ def applied_servo_torque(
     applied_torque: wp.array2d(dtype=float),
 ):
     """The servo torque the step applied: τ − g (qd⁺ − qd), or its servo row's impulse / h where it acted
-    through one (servo rows follow the limit rows, one per DOF; constraints.servo_condensation)."""
+    through one (servo rows follow the limit rows, one per DOF; servo_limits.servo_condensation)."""
     env, i = wp.tid()
     r = servo_gain.shape[1] + i
     if row_active[env, r] != 0:

@@ -10,7 +10,7 @@ import warp as wp
 
 from conftest import DATA, random_state
 from warp_regail import load_character
-from warp_regail.kernels import constraints
+from warp_regail.kernels import constraints, contact_rows
 from warp_regail.kernels import contacts as contact_kernels
 from warp_regail.sim.simulator import Simulator
 from warp_regail.sim.terrain import Terrain, TerrainConfig
@@ -212,8 +212,8 @@ def points_bias_acceleration(
 ):
     env, i = wp.tid()
     point = wp.transform_point(link_transform[env, link[i]], local_point[i])
-    acceleration[env, i] = constraints.point_bias_acceleration(env, link[i], point, gravity, link_transform, link_spatial_velocity,
-                                                               link_bias_acceleration, projectile_transform, projectile_velocity)
+    acceleration[env, i] = contact_rows.point_bias_acceleration(env, link[i], point, gravity, link_transform, link_spatial_velocity,
+                                                                link_bias_acceleration, projectile_transform, projectile_velocity)
 
 
 @pytest.mark.parametrize("name", ["humanoid", "quadruped"])

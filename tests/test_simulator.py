@@ -249,7 +249,7 @@ def check_stability(name, device, timestep, damping_scale, seconds):
     assert energy < servo_energy(character)
     if damping_scale > 0.0:
         assert torque <= 1.0 + 1e-6
-    else:  # undamped, limbs spin at ~100 rad/s: near gimbal lock some servos must stay in G (constraints.servo_rows)
+    else:  # undamped, limbs spin at ~100 rad/s: near gimbal lock some servos must stay in G (servo_limits.servo_rows)
         assert over <= 0.03
 
 

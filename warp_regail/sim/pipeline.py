@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from ..kernels import constraints, dynamics, integrate
+from ..kernels import constraints, contact_rows, dynamics, integrate, servo_limits
 from ..kernels import contacts as contact_kernels
 from ..kernels import kinematics as kinematics_kernels
 
@@ -104,7 +104,7 @@ def record_substep(sim) -> list:
                                        [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
                                        sim.row_impulse]))
             if servos:
-                launches.append(launch(sim, constraints.servo_rows, n,
+                launches.append(launch(sim, servo_limits.servo_rows, n,
                                        [s.qd, predicted, refine, sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
                                        m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
                                        sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
@@ -121,7 +121,7 @@ def record_substep(sim) -> list:
                        [sim.response, sim.delassus]),
             ]
             if servos:
-                launches.append(launch(sim, constraints.servo_condensation, n,
+                launches.append(launch(sim, servo_limits.servo_condensation, n,
                                        [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_changed,
                                        sim.servo_schur, sim.servo_columns, sim.servo_solve],
                                        [sim.row_bias, sim.delassus]))
@@ -142,11 +142,11 @@ def record_substep(sim) -> list:
                                [s.qd, velocity, sim.servo_torque, sim.servo_gain, sim.row_active, sim.row_impulse, h],
                                [sim.applied_torque_array]))
     if sim.contacts:
-        launches.append(launch(sim, constraints.store_contact_impulses, n,
+        launches.append(launch(sim, contact_rows.store_contact_impulses, n,
                                [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_dof_rows],
                                [sim.slot_impulse]))
         if sim.conserve_momentum:
-            launches.append(launch(sim, constraints.external_contact_momentum, n,
+            launches.append(launch(sim, contact_rows.external_contact_momentum, n,
                                    [sim.contact_slot, sim.contact_count, sim.row_impulse, sim.num_dof_rows,
                                    sim.slots.body_a, sim.slots.body_b, sim.slot_point_a, sim.slot_point_b,
                                    sim.slot_normal, m.link_mass, s.link_moment, s.link_transform],
@@ -195,7 +195,7 @@ def record_contacts(sim) -> list:
     """Collision slots at the current poses, then the contact rows of the slots within reach."""
     m, s, n, sl = sim.model, sim.state, sim.num_envs, sim.slots
     reach = sim.contact_margin + SPECULATIVE_SPEED * sim.timestep
-    rows = launch(sim, constraints.contact_rows, n,
+    rows = launch(sim, contact_rows.contact_rows, n,
                   [s.qd, sim.projectile_velocity_array, sim.free_velocity, sl.body_a, sl.body_b, sim.slot_point_a,
                   sim.slot_point_b, sim.slot_normal, sim.slot_distance, m.link_parent, m.link_dof_start,
                   m.link_dof_count, s.link_transform, s.dof_anchor_world, s.dof_axis_world,

@@ -1,0 +1,213 @@
+"""Servo rows of the constraint solve (constraints.py: the problem they pose, its rows, A and PGS):
+servo_rows gives a row to each servo whose total torque τ − g (qd⁺ − qd) its predicted velocity carries
+near or past the torque limit, keeping in G a servo whose unloading would leave the step ill-posed, and
+servo_condensation takes those servos out of the gathered rows' metric (G → G', Woodbury).
+"""
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
+
+SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
+
+
+@wp.func
+def symmetric_unloaded_factor(
+    env: int,
+    dofs: int,
+    servo_gain: wp.array2d(dtype=float),
+    dof_armature: wp.array(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    H: wp.array3d(dtype=float),
+    D: wp.array3d(dtype=float),
+    inertia_diagonal: wp.array2d(dtype=float),
+    coriolis_step: float,
+    h: float,
+    unloaded: wp.array3d(dtype=float),
+    row_active: wp.array2d(dtype=int),
+    row_impulse: wp.array2d(dtype=float),
+):
+    """Leaf-first elimination of the symmetric part of G' (the servos with rows out of G), returning a
+    servo to G where its own DOF falls below its armature; the first DOF that still does, or −1."""
+    nv = H.shape[1]
+    for i in range(nv):  # on the tree's structural entries
+        unloaded[env, i, i] = H[env, i, i] + coriolis_step * D[env, i, i] + inertia_diagonal[env, i]
+        if i >= 6 and row_active[env, dofs + i - 6] != 0:
+            unloaded[env, i, i] = unloaded[env, i, i] - h * servo_gain[env, i - 6]
+        j = dof_parent[i]
+        while j >= 0:
+            value = H[env, i, j] + 0.5 * coriolis_step * (D[env, i, j] + D[env, j, i])
+            unloaded[env, i, j] = value
+            unloaded[env, j, i] = value
+            j = dof_parent[j]
+    for k in range(nv - 1, -1, -1):
+        floor = float(0.0)
+        if k >= 6:
+            floor = dof_armature[k - 6]
+            r = dofs + k - 6
+            if row_active[env, r] != 0 and unloaded[env, k, k] < floor:
+                row_active[env, r] = 0
+                row_impulse[env, r] = 0.0
+                unloaded[env, k, k] = unloaded[env, k, k] + h * servo_gain[env, k - 6]
+        pivot = unloaded[env, k, k]
+        if pivot <= floor:
+            return k
+        i = dof_parent[k]
+        while i >= 0:
+            factor = unloaded[env, i, k] / pivot
+            j = dof_parent[k]
+            while j >= 0:
+                unloaded[env, i, j] = unloaded[env, i, j] - factor * unloaded[env, k, j]
+                j = dof_parent[j]
+            i = dof_parent[i]
+    return -1
+
+
+@wp.kernel
+def servo_rows(
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    refine: int,
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+    dof_torque_limit: wp.array(dtype=float),
+    dof_armature: wp.array(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    H: wp.array3d(dtype=float),
+    D: wp.array3d(dtype=float),
+    inertia_diagonal: wp.array2d(dtype=float),
+    coriolis_step: float,
+    h: float,
+    # scratch
+    unloaded: wp.array3d(dtype=float),
+    # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF, and whether the env's solve must run (again)
+    row_active: wp.array2d(dtype=int),
+    row_reference_velocity: wp.array2d(dtype=float),
+    row_impedance: wp.array2d(dtype=float),
+    row_impulse: wp.array2d(dtype=float),
+    rows_changed: wp.array(dtype=int),
+):
+    """Rows for the servos whose torque τ − g (v − qd) at `velocity` (the predicted end-of-step one) comes
+    within SERVO_BAND of the limit; as for the limit rows, later passes (refine = 1, 2) keep the rows of
+    the earlier ones. The third pass only adds the servos that the second solve carried past their limits
+    (unloading a servo frees the motion it held, which can load another: 7 servos in a 300-step humanoid
+    stress run, up to 1.14× their limits), and only those envs solve again. A new row starts from the
+    impulse h·clamp(τ − g Δ) of its prediction.
+
+    The solve then has those servos out of G, and G' = G − h Γ_S must stay positive definite in its
+    symmetric part, or the condensed rows are not monotone and PGS diverges. That part is about
+    H + θ h dH/dt: at ~100 rad/s near a gimbal-lock pose it can lose the inertia the servos gave. In
+    a leaf-first elimination of it (pivots: each DOF's inertia with its subtree free), a servo whose DOF
+    keeps less than its armature (the least it has at θ = 0) stays in G; if a DOF still falls below, the
+    servos out of G in its subtree go back and the elimination starts again."""
+    env = wp.tid()
+    dofs = servo_gain.shape[1]
+    band = wp.where(refine == 2, 1.0, SERVO_BAND)
+    added = int(0)  # rows new to this substep's solves (all of them in the first pass)
+    for i in range(dofs):
+        r = dofs + i
+        if refine == 0 or row_active[env, r] == 0:
+            gain = servo_gain[env, i]
+            torque = servo_torque[env, i] - gain * (velocity[env, 6 + i] - qd[env, 6 + i])
+            limit = dof_torque_limit[i]
+            if gain > 0.0 and wp.abs(torque) > band * limit:
+                if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
+                    row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
+                row_active[env, r] = 1
+                row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
+                row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
+                added += 1
+            else:
+                row_active[env, r] = 0
+                row_impulse[env, r] = 0.0
+    rows_changed[env] = wp.where(refine < 2 or added > 0, 1, 0)
+    if added == 0:
+        return  # the rows kept were checked when they came
+    for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
+        failed = symmetric_unloaded_factor(env, dofs, servo_gain, dof_armature, dof_parent, H, D, inertia_diagonal, coriolis_step, h,
+                                           unloaded, row_active, row_impulse)
+        if failed < 0:
+            return
+        returned = int(0)  # the servos out of G below the failing DOF go back
+        for i in range(dofs):
+            if row_active[env, dofs + i] != 0:
+                j = 6 + i
+                while j >= 0 and j != failed:
+                    j = dof_parent[j]
+                if j == failed:
+                    row_active[env, dofs + i] = 0
+                    row_impulse[env, dofs + i] = 0.0
+                    returned += 1
+        if returned == 0:
+            return  # G's own: no servo out of G to blame
+
+
+@wp.kernel
+def servo_condensation(
+    row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
+    servo_gain: wp.array2d(dtype=float),
+    h: float,
+    num_dof_rows: int,
+    rows_changed: wp.array(dtype=int),
+    # scratch
+    schur: wp.array2d(dtype=float),
+    servo_columns: wp.array2d(dtype=float),
+    solve: wp.array2d(dtype=float),
+    # in/out: the gathered rows in the metric of G on entry, of G' (the servos of the rows out of G) on exit
+    row_bias: wp.array2d(dtype=float),
+    delassus: wp.array2d(dtype=float),
+):
+    """[A b] += A_:S K⁻¹ [A_S: b_S] with K = (h Γ)⁻¹ − A_SS over the servo rows S (gathered after the limit
+    rows: one block), K factored by LU without pivoting (its leading blocks are those of steps with fewer
+    servos out of G, well posed as servo_rows checked)."""
+    env = wp.tid()
+    if rows_changed[env] == 0:
+        return
+    n = row_count[env]
+    dofs = servo_gain.shape[1]
+    first = int(0)
+    s = int(0)
+    for a in range(n):
+        r = row_index[env, a]
+        if r >= dofs and r < num_dof_rows:
+            if s == 0:
+                first = a
+            s += 1
+    if s == 0:
+        return
+    for j in range(s):
+        for k in range(s):
+            schur[env, j * s + k] = -delassus[env, (first + j) * n + first + k]
+        gain = servo_gain[env, row_index[env, first + j] - dofs]
+        schur[env, j * s + j] = schur[env, j * s + j] + 1.0 / (h * gain)
+    for j in range(s):
+        for i in range(j + 1, s):
+            factor = schur[env, i * s + j] / schur[env, j * s + j]
+            schur[env, i * s + j] = factor
+            for k in range(j + 1, s):
+                schur[env, i * s + k] = schur[env, i * s + k] - factor * schur[env, j * s + k]
+    for a in range(n):
+        for j in range(s):
+            servo_columns[env, a * s + j] = delassus[env, a * n + first + j]
+    for c in range(n + 1):  # the columns of A, then b; a column's servo entries are read before it is written
+        for j in range(s):
+            if c < n:
+                solve[env, j] = delassus[env, (first + j) * n + c]
+            else:
+                solve[env, j] = row_bias[env, first + j]
+        for j in range(s):
+            for k in range(j):
+                solve[env, j] = solve[env, j] - schur[env, j * s + k] * solve[env, k]
+        for j in range(s - 1, -1, -1):
+            for k in range(j + 1, s):
+                solve[env, j] = solve[env, j] - schur[env, j * s + k] * solve[env, k]
+            solve[env, j] = solve[env, j] / schur[env, j * s + j]
+        for a in range(n):
+            update = float(0.0)
+            for j in range(s):
+                update += servo_columns[env, a * s + j] * solve[env, j]
+            if c < n:
+                delassus[env, a * n + c] = delassus[env, a * n + c] + update
+            else:
+                row_bias[env, a] = row_bias[env, a] + update
