@@ -275,6 +275,19 @@ def stable_pd(
     rhs[env, column] = tau + passive - bias_force[env, column]
 
 
+@wp.func
+def total_servo_torque(
+    env: int,
+    i: int,
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+):
+    """DOF i's total servo torque τ − g (v − qd) at the velocity v (stable_pd's τ and g = h kp + kd)."""
+    return servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
+
+
 @wp.kernel
 def applied_servo_torque(
     qd: wp.array2d(dtype=float),
@@ -294,7 +307,7 @@ def applied_servo_torque(
     if row_active[env, r] != 0:
         applied_torque[env, i] = row_impulse[env, r] / h
     else:
-        applied_torque[env, i] = servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
+        applied_torque[env, i] = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
 
 
 @wp.kernel

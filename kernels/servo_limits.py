@@ -8,6 +8,8 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
+from .dynamics import total_servo_torque
+
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
 
@@ -108,7 +110,7 @@ def servo_rows(
         r = dofs + i
         if refine == 0 or row_active[env, r] == 0:
             gain = servo_gain[env, i]
-            torque = servo_torque[env, i] - gain * (velocity[env, 6 + i] - qd[env, 6 + i])
+            torque = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
             limit = dof_torque_limit[i]
             if gain > 0.0 and wp.abs(torque) > band * limit:
                 if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
