@@ -1,2 +1,3 @@
 """Files for other tools: the device-buffered USD recorder (one Xform per link, or UsdSkel) and clip
-export. May import assets/, sim/ and errors; never task/, learn/ or tools/."""
+export (usd.py; usd_skel.py the UsdSkel layout, usd_prims.py the prims both layouts use). May import
+assets/, sim/ and errors; never task/, learn/ or tools/."""

@@ -15,22 +15,15 @@ and frame, no host transfer) and `Recorder.save` writes one stage at the end: bi
         c<i>_goal_velocity, c<i>_goal_facing arrows (+x, length = |vector|) at the root link
         c<i>_projectile<k>                   thrown cubes: pose per frame, visibility when in flight
 
-With `skel=True` (`export --skel`, `play --skel`) the links are UsdSkel instead, for retargeting:
-
-      Characters/c<i>/c<i>_skel              SkelRoot
-        c<i>_skeleton                        Skeleton: one joint per link (paths follow the link tree),
-                                             bind transforms = rest pose (q = rest_q) in skeleton space,
-                                             rest transforms = the same pose joint-local
-        c<i>_animation                       SkelAnimation: joint-local translations (float3) and
-                                             rotations (quatf) per frame, unit scales
-        c<i>_<link>                          static Xform at the link's bind pose, holding its shapes,
-                                             each rigidly bound to the link's joint (weight 1)
+With `skel=True` (`export --skel`, `play --skel`) the links are UsdSkel instead, for retargeting
+(usd_skel.py: its layout).
 
 Links are siblings (world-space poses, not nested), prim names are unique over the whole stage
 (Blender's object names are global) and time codes are frame numbers. The structure is authored
-with the Usd schema API (a few hundred prims); the time samples, which are the bulk, go straight
-into the Sdf layer with no stage attached, and the layer is exported to a temporary file in the
-target directory that is renamed over `path` only once complete.
+with the Usd schema API (a few hundred prims; usd_prims.py: the gprims, arrows, meshes and materials
+both layouts use); the time samples, which are the bulk, go straight into the Sdf layer with no stage
+attached, and the layer is exported to a temporary file in the target directory that is renamed over
+`path` only once complete.
 """
 
 from __future__ import annotations
@@ -40,15 +33,15 @@ import secrets
 
 import numpy as np
 import warp as wp
-from pxr import Gf, Sdf, Tf, Usd, UsdGeom, UsdPhysics, UsdShade, UsdSkel, Vt
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, Vt
 
 from ..assets.character import Character
 from ..errors import InputError
 from ..assets.kinematics import evaluate
-from ..assets.rotations import quat_conjugate, quat_multiply, quat_to_matrix
+from .usd_prims import _animated_xform, _arrow, _look, _Looks, _mesh, _Names, _shape, _visibility
+from .usd_skel import _skeleton
 
 EXTENSIONS = (".usd", ".usdc", ".usda")
-MAX_NAME = 63  # Blender truncates longer object names, which would make them collide
 COLOURS = {
     "body": [(0.80, 0.55, 0.35), (0.35, 0.55, 0.80), (0.45, 0.72, 0.40), (0.75, 0.40, 0.65)],
     "goal_velocity": (0.10, 0.75, 0.20),
@@ -56,8 +49,6 @@ COLOURS = {
     "projectile": (0.85, 0.15, 0.10),
     "terrain": (0.55, 0.55, 0.52),
 }
-ARROW_SHAFT = (0.8, 0.02)  # length, radius of a unit arrow (m); the head fills the rest
-ARROW_HEAD = (0.2, 0.05)
 # Channels `record` takes besides the link poses.
 CHANNELS = ("stiffness", "damping", "target_velocity", "facing", "projectile_transform", "projectile_active")
 
@@ -291,22 +282,6 @@ def _write_atomically(path: str, author) -> str:
     return path
 
 
-class _Names:
-    """Valid, stage-wide unique prim names no longer than Blender's object-name limit."""
-
-    def __init__(self):
-        self.used = set()
-
-    def __call__(self, name: str) -> str:
-        base = Tf.MakeValidIdentifier(name)[:MAX_NAME]
-        unique, k = base, 1
-        while unique in self.used:
-            suffix = f"_{k}"
-            unique, k = base[:MAX_NAME - len(suffix)] + suffix, k + 1
-        self.used.add(unique)
-        return unique
-
-
 def _author(layer: Sdf.Layer, recorder: Recorder, frames: dict, offsets, terrain, half_extent: float, metadata: dict,
             skel: bool):
     character = recorder.character
@@ -370,18 +345,30 @@ def _author(layer: Sdf.Layer, recorder: Recorder, frames: dict, offsets, terrain
                 samples += _arrow(stage, path, links[:, e, 0, :3], frames[name][:, e], looks(arrow, COLOURS[arrow]),
                                   names)
         if "projectile_transform" in frames:
-            cube_look = looks("projectile", COLOURS["projectile"])
-            for k in range(frames["projectile_transform"].shape[2]):
-                path = root_path.AppendChild(names(f"{prefix}_projectile{k}"))
-                active = frames["projectile_active"][:, e, k] != 0
-                # Scale 0 while not in flight too: Blender's importer ignores animated visibility.
-                samples += _animated_xform(stage, path, frames["projectile_transform"][:, e, k], scale=active * 1.0)
-                cube = UsdGeom.Cube.Define(stage, path.AppendChild(names(f"{path.name}_geom")))
-                cube.CreateSizeAttr(2.0 * half_extent)
-                cube.CreateExtentAttr([Gf.Vec3f(-half_extent), Gf.Vec3f(half_extent)])
-                _look(cube, cube_look)
-                samples += _visibility(stage.GetPrimAtPath(path), active)
+            samples += _projectiles(stage, root_path, prefix, frames, e, half_extent, looks, names)
     del stage  # no stage listens to the layer while the samples go in
+    _write_samples(layer, samples, num_frames)
+
+
+def _projectiles(stage, root_path, prefix, frames: dict, e: int, half_extent: float, looks, names) -> list:
+    """Env e's thrown cubes, one animated Xform each holding its cube; returns their time samples."""
+    samples = []
+    cube_look = looks("projectile", COLOURS["projectile"])
+    for k in range(frames["projectile_transform"].shape[2]):
+        path = root_path.AppendChild(names(f"{prefix}_projectile{k}"))
+        active = frames["projectile_active"][:, e, k] != 0
+        # Scale 0 while not in flight too: Blender's importer ignores animated visibility.
+        samples += _animated_xform(stage, path, frames["projectile_transform"][:, e, k], scale=active * 1.0)
+        cube = UsdGeom.Cube.Define(stage, path.AppendChild(names(f"{path.name}_geom")))
+        cube.CreateSizeAttr(2.0 * half_extent)
+        cube.CreateExtentAttr([Gf.Vec3f(-half_extent), Gf.Vec3f(half_extent)])
+        _look(cube, cube_look)
+        samples += _visibility(stage.GetPrimAtPath(path), active)
+    return samples
+
+
+def _write_samples(layer: Sdf.Layer, samples: list, num_frames: int):
+    """(attribute path, values) into the layer's specs: one value per frame, or sparse {time: value}."""
     times = np.arange(num_frames, dtype=np.float64).tolist()
     with Sdf.ChangeBlock():
         for path, values in samples:
@@ -391,193 +378,3 @@ def _author(layer: Sdf.Layer, recorder: Recorder, frames: dict, offsets, terrain
                     spec.SetTimeSample(time, value)
             else:
                 list(map(spec.SetTimeSample, times, values))
-
-
-def _animated_xform(stage, path, transforms, scale=None):
-    """An Xform whose translate (double3) and orient (quatd) follow `transforms` (T, 7) xyz + xyzw,
-    and, given `scale` (T,), a uniform scale."""
-    xform = UsdGeom.Xform.Define(stage, path)
-    translate = xform.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble)
-    orient = xform.AddOrientOp(UsdGeom.XformOp.PrecisionDouble)
-    quat = transforms[:, 3:7] / np.linalg.norm(transforms[:, 3:7], axis=1, keepdims=True)
-    # Vt's quaternion arrays store (i, j, k, real): Warp's x, y, z, w order.
-    samples = [(translate.GetAttr().GetPath(), Vt.Vec3dArray.FromNumpy(np.ascontiguousarray(transforms[:, :3]))),
-               (orient.GetAttr().GetPath(), Vt.QuatdArray.FromNumpy(np.ascontiguousarray(quat)))]
-    if scale is not None:
-        scale_op = xform.AddScaleOp(UsdGeom.XformOp.PrecisionDouble)
-        samples.append((scale_op.GetAttr().GetPath(), Vt.Vec3dArray.FromNumpy(np.repeat(scale[:, None], 3, axis=1))))
-    return samples
-
-
-def joint_paths(character: Character) -> list:
-    """UsdSkel joint paths, one per link: the valid link names along the tree, e.g. pelvis/torso/head."""
-    paths, names = [], _Names()
-    for link in character.links:
-        name = names(link.name)
-        paths.append(name if link.parent < 0 else f"{paths[link.parent]}/{name}")
-    return paths
-
-
-def joint_local(character: Character, transforms: np.ndarray) -> np.ndarray:
-    """Link poses (..., L, 7) xyz + xyzw in world -> the same in the parent link's frame (the root's
-    stays in world), as xyz + xyzw."""
-    quat = transforms[..., [6, 3, 4, 5]] / np.linalg.norm(transforms[..., 3:7], axis=-1, keepdims=True)  # w, x, y, z
-    parents = np.array([max(link.parent, 0) for link in character.links])
-    has_parent = np.array([link.parent >= 0 for link in character.links])[:, None]
-    inverse = quat_conjugate(quat[..., parents, :])
-    local_quat = np.where(has_parent, quat_multiply(inverse, quat), quat)
-    offset = transforms[..., :3] - transforms[..., parents, :3]
-    local_pos = np.where(has_parent, np.einsum("...ij,...j->...i", quat_to_matrix(inverse), offset), transforms[..., :3])
-    return np.concatenate([local_pos, local_quat[..., [1, 2, 3, 0]]], axis=-1)
-
-
-def _matrices(transforms: np.ndarray) -> Vt.Matrix4dArray:
-    """(L, 7) xyz + xyzw -> USD's row-vector matrices."""
-    matrices = np.zeros((len(transforms), 4, 4))
-    matrices[:, :3, :3] = np.swapaxes(quat_to_matrix(transforms[:, [6, 3, 4, 5]]), 1, 2)
-    matrices[:, 3, :3], matrices[:, 3, 3] = transforms[:, :3], 1.0
-    return Vt.Matrix4dArray.FromNumpy(matrices)
-
-
-def _skeleton(stage, path, prefix, character, transforms, look, names):
-    """A SkelRoot at `path` holding the skeleton, its animation of `transforms` (T, L, 7) and the
-    collision shapes rigidly bound to the joints; returns the animation's time samples."""
-    root = UsdSkel.Root.Define(stage, path)
-    joints = joint_paths(character)
-    rest = evaluate(character, character.rest_q())
-    bind = np.concatenate([rest["link_pos"][0], rest["link_quat"][0][:, [1, 2, 3, 0]]], axis=-1)
-    skeleton = UsdSkel.Skeleton.Define(stage, path.AppendChild(names(f"{prefix}_skeleton")))
-    skeleton.CreateJointsAttr(joints)
-    skeleton.CreateJointNamesAttr([link.name for link in character.links])
-    skeleton.CreateBindTransformsAttr(_matrices(bind))
-    skeleton.CreateRestTransformsAttr(_matrices(joint_local(character, bind)))
-    animation = UsdSkel.Animation.Define(stage, path.AppendChild(names(f"{prefix}_animation")))
-    animation.CreateJointsAttr(joints)
-    animation.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0)] * character.num_links))
-    UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets([animation.GetPath()])
-    local = joint_local(character, transforms)
-    quat = local[..., 3:7]
-    # one hemisphere per joint from frame to frame, so that DCC tools interpolate the short way
-    flips = np.cumprod(np.where(np.sum(quat[1:] * quat[:-1], axis=-1) < 0, -1.0, 1.0), axis=0)
-    quat[1:] *= flips[..., None]
-    samples = [(animation.CreateTranslationsAttr().GetPath(),
-                [Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)) for frame in local[..., :3]]),
-               (animation.CreateRotationsAttr().GetPath(),
-                [Vt.QuatfArray.FromNumpy(np.ascontiguousarray(frame, dtype=np.float32)) for frame in quat])]
-    cache = UsdGeom.XformCache()
-    shaped = sorted({shape.link for shape in character.shapes})
-    link_names = {link: names(f"{prefix}_{character.links[link].name}") for link in shaped}  # before shapes take names
-    for link_index in shaped:
-        shapes = [shape for shape in character.shapes if shape.link == link_index]
-        xform = UsdGeom.Xform.Define(stage, path.AppendChild(link_names[link_index]))
-        xform.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*bind[link_index, :3]))
-        x, y, z, w = bind[link_index, 3:7]
-        xform.AddOrientOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Quatd(w, x, y, z))
-        for shape in shapes:
-            gprim = _shape(stage, xform.GetPath().AppendChild(names(f"{prefix}_{shape.name}")), shape, look)
-            binding = UsdSkel.BindingAPI.Apply(gprim.GetPrim())
-            binding.CreateSkeletonRel().SetTargets([skeleton.GetPath()])
-            binding.CreateJointIndicesPrimvar(True, 1).Set(Vt.IntArray([link_index]))
-            binding.CreateJointWeightsPrimvar(True, 1).Set(Vt.FloatArray([1.0]))
-            # the gprim's transform at bind time in skeleton space (the SkelRoot's own offset left out)
-            relative, _ = cache.ComputeRelativeTransform(gprim.GetPrim(), root.GetPrim())
-            binding.CreateGeomBindTransformAttr(relative)
-    return samples
-
-
-def _visibility(prim, visible: np.ndarray):
-    """Visibility samples where it changes (tokens are held between samples)."""
-    attribute = UsdGeom.Imageable(prim).CreateVisibilityAttr()
-    changes = np.flatnonzero(np.diff(visible.astype(np.int8), prepend=-1))
-    tokens = {True: UsdGeom.Tokens.inherited, False: UsdGeom.Tokens.invisible}
-    return [(attribute.GetPath(), {float(f): tokens[bool(visible[f])] for f in changes})]
-
-
-def _shape(stage, path, shape, look):
-    """A static gprim equal to the collision shape, posed in its link's frame."""
-    if shape.kind == "capsule":
-        radius, half_length = shape.size
-        gprim = UsdGeom.Capsule.Define(stage, path)
-        gprim.CreateAxisAttr(UsdGeom.Tokens.z)
-        gprim.CreateRadiusAttr(float(radius))
-        gprim.CreateHeightAttr(2.0 * float(half_length))  # USD's height excludes the caps
-        half = np.array([radius, radius, half_length + radius])
-    elif shape.kind == "sphere":
-        gprim = UsdGeom.Sphere.Define(stage, path)
-        gprim.CreateRadiusAttr(float(shape.size[0]))
-        half = np.full(3, shape.size[0])
-    else:
-        gprim = UsdGeom.Cube.Define(stage, path)
-        gprim.CreateSizeAttr(2.0)
-        half = np.ones(3)
-    gprim.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*shape.pos))
-    w, x, y, z = shape.quat
-    gprim.AddOrientOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Quatd(w, x, y, z))
-    if shape.kind == "box":  # a size-2 cube scaled by the half extents
-        gprim.AddScaleOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(*shape.size))
-    gprim.CreateExtentAttr([Gf.Vec3f(*(-half)), Gf.Vec3f(*half)])
-    _look(gprim, look)
-    return gprim
-
-
-def _arrow(stage, path, origins, vectors, look, names):
-    """An arrow along local +x scaled to |vector| (m) at `origins`, turned onto `vectors` (T, 2|3)."""
-    vectors = np.concatenate([vectors, np.zeros((len(vectors), 3 - vectors.shape[1]))], axis=1)
-    length = np.linalg.norm(vectors, axis=1)
-    direction = np.divide(vectors, length[:, None], out=np.tile([1.0, 0.0, 0.0], (len(vectors), 1)),
-                          where=length[:, None] > 1e-9)
-    # Shortest rotation +x -> direction: (x, y, z, w) = (0, -dz, dy, 1 + dx), normalised; a half
-    # turn about z where the direction is -x.
-    quat = np.stack([np.zeros(len(direction)), -direction[:, 2], direction[:, 1], 1.0 + direction[:, 0]], axis=1)
-    quat[quat[:, 3] < 1e-9] = [0.0, 0.0, 1.0, 0.0]
-    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
-    samples = _animated_xform(stage, path, np.concatenate([origins, quat], axis=1), scale=length)
-    (shaft_length, shaft_radius), (head_length, head_radius) = ARROW_SHAFT, ARROW_HEAD
-    for kind, schema, length_m, radius, start in (("shaft", UsdGeom.Cylinder, shaft_length, shaft_radius, 0.0),
-                                                  ("head", UsdGeom.Cone, head_length, head_radius, shaft_length)):
-        gprim = schema.Define(stage, path.AppendChild(names(f"{path.name}_{kind}")))
-        gprim.CreateAxisAttr(UsdGeom.Tokens.x)
-        gprim.CreateHeightAttr(length_m)
-        gprim.CreateRadiusAttr(radius)
-        gprim.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble).Set(Gf.Vec3d(start + 0.5 * length_m, 0.0, 0.0))
-        gprim.CreateExtentAttr([Gf.Vec3f(-0.5 * length_m, -radius, -radius), Gf.Vec3f(0.5 * length_m, radius, radius)])
-        _look(gprim, look)
-    return samples
-
-
-def _mesh(stage, path, points, faces, look):
-    mesh = UsdGeom.Mesh.Define(stage, path)
-    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
-    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(faces), faces.shape[1], dtype=np.int32)))
-    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(faces.reshape(-1).astype(np.int32)))
-    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-    mesh.CreateDoubleSidedAttr(True)
-    low, high = points.min(axis=0), points.max(axis=0)
-    mesh.CreateExtentAttr([Gf.Vec3f(*low), Gf.Vec3f(*high)])
-    _look(mesh, look)
-
-
-class _Looks:
-    """One UsdPreviewSurface material per named colour, under /World/Looks."""
-
-    def __init__(self, stage):
-        self.stage, self.materials = stage, {}
-
-    def __call__(self, name: str, colour) -> tuple:
-        if name not in self.materials:
-            UsdGeom.Scope.Define(self.stage, "/World/Looks")
-            material = UsdShade.Material.Define(self.stage, f"/World/Looks/{name}")
-            shader = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("surface"))
-            shader.CreateIdAttr("UsdPreviewSurface")
-            shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*colour))
-            shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.6)
-            material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
-            self.materials[name] = (material, Gf.Vec3f(*colour))
-        return self.materials[name]
-
-
-def _look(gprim, look):
-    """Bind the material and set the same colour as constant displayColor (clients read either)."""
-    material, colour = look
-    UsdShade.MaterialBindingAPI.Apply(gprim.GetPrim()).Bind(material)
-    gprim.CreateDisplayColorAttr([colour])
