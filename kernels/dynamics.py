@@ -253,7 +253,7 @@ def stable_pd(
     implicit part enters H~ = H + diag(h (kd + d) + h² kp). The servo torque over the step is
     τ − g (qd⁺ − qd) with the explicit torque τ = kp (q* − q − h qd) − kd qd, clamped to ±torque_limit, and
     g = h kp + kd; the constraint solve holds that total within the limit by servo rows
-    (constraints.servo_rows), since the implicit part alone passes it many times over under impacts.
+    (servo_limits.servo_rows), since the implicit part alone passes it many times over under impacts.
     Passive joint forces are MuJoCo's qfrc_passive: damping −d qd and the spring −k (q − q_ref), the spring
     stable like the servo (on q + h qd, h² k in H~), the damping implicit (h d in H~)."""
     env, column = wp.tid()
@@ -275,6 +275,19 @@ def stable_pd(
     rhs[env, column] = tau + passive - bias_force[env, column]
 
 
+@wp.func
+def total_servo_torque(
+    env: int,
+    i: int,
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+):
+    """DOF i's total servo torque τ − g (v − qd) at the velocity v (stable_pd's τ and g = h kp + kd)."""
+    return servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
+
+
 @wp.kernel
 def applied_servo_torque(
     qd: wp.array2d(dtype=float),
@@ -288,13 +301,13 @@ def applied_servo_torque(
     applied_torque: wp.array2d(dtype=float),
 ):
     """The servo torque the step applied: τ − g (qd⁺ − qd), or its servo row's impulse / h where it acted
-    through one (servo rows follow the limit rows, one per DOF; constraints.servo_condensation)."""
+    through one (servo rows follow the limit rows, one per DOF; servo_limits.servo_condensation)."""
     env, i = wp.tid()
     r = servo_gain.shape[1] + i
     if row_active[env, r] != 0:
         applied_torque[env, i] = row_impulse[env, r] / h
     else:
-        applied_torque[env, i] = servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
+        applied_torque[env, i] = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
 
 
 @wp.kernel
