@@ -243,7 +243,8 @@ def command_stress(args) -> dict:
     from warp_regail.tools.stress import stress
 
     solver = {} if args.pgs_iterations is None else {"pgs_iterations": args.pgs_iterations}
-    return stress(args.character, args.envs, args.steps, args.terrain, args.device, projectiles=args.projectiles, **solver)
+    return stress(args.character, args.envs, args.steps, args.terrain, args.device, projectiles=args.projectiles,
+                  physics_hz=args.physics_hz, **solver)
 
 
 def command_validate(args) -> dict:

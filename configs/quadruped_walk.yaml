@@ -10,6 +10,8 @@ device: cpu                         # torch on the CPU where there is no GPU; tr
 env:
   num_envs: 4096                    # IGE/ASE/MimicKit large run; a few dozen for a CPU run; train.py --envs
   control_hz: 30                    # IGE controlFrequencyInv 2 at 60 Hz, MimicKit control_freq 30 (§1.1, §1.3)
+  physics_hz: 120                   # IGE HumanoidAMP sim dt 1/60 with 2 substeps; stress at 120 Hz, 32 envs × 300 steps,
+                                    # Perlin ground and cubes: 0 non-finite (README "Physics rate"); 240 Hz costs twice the time
   episode_seconds: 10               # IGE 300 steps at 30 Hz, MimicKit episode_length 10 s (§1.1, §1.3)
   fixed_gains: false                # ReGAIL §3.1: the policy sets the PD gains; true = fixed-gain ablation (§6.1)
   terrain:

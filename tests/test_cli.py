@@ -72,12 +72,13 @@ def test_validate_agrees_with_mujoco_on_a_third_party_file():
     assert "right_hand-right_thigh" in report["failed"]["rest_overlap"]
 
 
-def test_stress_reports_finite_envs_within_joint_limits():
-    result = train("stress", "--character", "quadruped", "--envs", "4", "--steps", "40", "--terrain", "perlin", "--projectiles",
-                   "--json")
+@pytest.mark.parametrize("character, physics_hz", [("quadruped", 240), ("humanoid", 120)])  # 120: the training configs' rate
+def test_stress_reports_finite_envs_within_joint_limits(character, physics_hz):
+    result = train("stress", "--character", character, "--envs", "4", "--steps", "40", "--terrain", "perlin", "--projectiles",
+                   "--physics-hz", str(physics_hz), "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout.strip().splitlines()[-1])
-    assert report["env_steps"] == 160 and report["nonfinite_envs"] == 0 and report["cubes_thrown"] == 8
+    assert report["physics_hz"] == physics_hz and report["env_steps"] == 160 and report["nonfinite_envs"] == 0 and report["cubes_thrown"] == 8
     assert report["worst_limit_violation_rad"] <= 0.05  # the simulator's documented limit tolerance
     assert 0.0 < report["worst_torque_ratio"] <= 1.01  # servo torques within their limits
     assert 0.0 <= report["worst_penetration_m"] <= 0.02  # the issue's stress bar

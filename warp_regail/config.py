@@ -32,6 +32,12 @@ class EnvConfig:
     episode_seconds: float  # timeout (truncation, bootstrapped), not a termination
     fixed_gains: bool  # ablation (§6.1): PD gains fixed at half of max instead of chosen by the policy
     terrain: TerrainConfig
+    physics_hz: float = 240.0  # physics substeps per second: a control step is physics_hz / control_hz of them
+
+    def __post_init__(self):
+        if self.physics_hz < self.control_hz:
+            raise ValueError(f"env.physics_hz={self.physics_hz} is below env.control_hz={self.control_hz}: "
+                             "a control step needs at least one physics substep")
 
 
 @dataclass

@@ -98,7 +98,8 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
     character = load_character(config.character)
     clip = training_clip(config, character)
     e, t = config.env, config.task
-    settings = EnvSettings(num_envs=num_envs or e.num_envs, control_hz=e.control_hz, episode_seconds=e.episode_seconds,
+    settings = EnvSettings(num_envs=num_envs or e.num_envs, control_hz=e.control_hz, timestep=1.0 / e.physics_hz,
+                           episode_seconds=e.episode_seconds,
                            fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,
                            fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
                            first_env=first_env)
@@ -137,6 +138,7 @@ class Runner:
         torch.manual_seed(seed)
         self.env = make_env(config, num_envs, seed, device=distributed.local_device(config.device), first_env=self.rank * num_envs)
         self.device = self.env.torch_device
+        torch.set_float32_matmul_precision("high")  # TF32 on GPUs that have it (the learner's matmuls); no effect on the CPU
         observations = self.env.reset()
         sizes = {name: tensor.shape[1] for name, tensor in observations.items()}
         self.observations = observations

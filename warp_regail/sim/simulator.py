@@ -55,6 +55,7 @@ class Simulator(Oracle):
     energy-consistent choice and the one that stays stable with undamped servos at kp_max (measured).
     `conserve_momentum` restores Newton's total momentum after each substep (integrate.momentum_projection);
     without it, and with servos off, a substep is exactly MuJoCo's integrator of the same θ.
+    `contact_time_constant` None is CONTACT_TIME_CONSTANT, or 2·timestep where that is longer (stability).
     `projectiles` cubes per env (contacts only) are parked until set_projectiles throws them.
     `block_dim` is the threads per block of every recorded launch; None: BLOCK_DIM_CUDA on CUDA (one thread
     per env runs long, so small blocks spread the envs over more SMs), Warp's default on CPU.
@@ -65,7 +66,7 @@ class Simulator(Oracle):
                  implicit_coriolis: float = 0.5, conserve_momentum: bool = True, limit_time_constant: float | None = None,
                  pgs_iterations: int = PGS_ITERATIONS, contacts: bool = False, terrain: Terrain | None = None,
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
-                 contact_time_constant: float = CONTACT_TIME_CONSTANT, contact_margin: float = CONTACT_MARGIN,
+                 contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
                  max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None):
         if isinstance(character, str):
             character = load_character(character)
@@ -102,6 +103,8 @@ class Simulator(Oracle):
         self.num_projectiles = int(projectiles)
         if max_contacts is None:
             max_contacts = MAX_CONTACTS + PROJECTILE_CONTACTS * self.num_projectiles
+        if contact_time_constant is None:  # the stiffest stable soft contact at this h, at most CONTACT_TIME_CONSTANT
+            contact_time_constant = max(CONTACT_TIME_CONSTANT, 2.0 * self.timestep)
         if contacts:
             if contact_time_constant < 2.0 * self.timestep * (1.0 - 1e-6):
                 raise ValueError(f"contact_time_constant {contact_time_constant} s is below 2·timestep = {2 * self.timestep} s (unstable)")
