@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# One GPU call of the walk's training, run as `bash .device/run.sh bash bench/gpu_segment.sh SECONDS [PROFILE]`
+# with carry [".device/run.sh", "gpu_runs/walk"] (the latter once a segment has come back). PROFILE=1 first
+# times the env step and the physics stages at 4096 envs (bench/step_profile.py, bench physics --profile),
+# which also fills the kernel cache. Then it trains for SECONDS (SIGINT: the iteration ends, the checkpoint
+# is written), resuming gpu_runs/walk where it exists, and returns the run's checkpoint parts (each under
+# 16 MB), config.yaml and metrics.jsonl under $OUT/walk: copy them to gpu_runs/walk for the next call.
+set -uo pipefail
+seconds=${1:?usage: gpu_segment.sh SECONDS [PROFILE]}
+profile=${2:-0}
+out=${OUT:-/tmp/out}
+run=gpu_runs/walk
+mkdir -p "$out/walk"
+export PYTHONPATH="$PWD:$PYTHONPATH"
+nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader | tee "$out/gpu.txt"
+
+if [ "$profile" = 1 ]; then
+  timeout 240 python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
+  grep -A6 "ms per control step" "$out/step_profile.txt"
+  timeout 120 python3 train.py bench physics --device cuda --envs 4096 16384 --contacts --profile --seconds 1 --json \
+    > "$out/physics_profile.txt" 2>&1
+  grep -v '^Module\|^{' "$out/physics_profile.txt" | tail -n 70
+fi
+
+if [ -f "$run/checkpoint.pt" ]; then
+  chmod -R u+w "$run"  # files that came back through the device tool are read-only
+  start=(--resume "$run")
+else
+  start=(--envs 4096 --run-dir "$run")
+fi
+timeout -s INT "$seconds" python3 train.py train --device cuda "${start[@]}" --no-usd > "$out/train.log" 2>&1
+cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"
+ls -la "$out/walk"
+tail -n 3 "$out/train.log"
+python3 - "$run/metrics.jsonl" <<'PY'
+import json, sys
+keys = ("iteration", "samples", "samples_per_s", "simulation_s", "learner_s", "episode_seconds", "fall_rate", "disc_reward",
+        "r_v", "ppo/approx_kl", "ppo/learning_rate", "ppo/explained_variance", "gail/expert_accuracy", "gail/agent_accuracy")
+for row in map(json.loads, open(sys.argv[1])):
+    print({k: round(row[k], 4) for k in keys if k in row})
+PY
