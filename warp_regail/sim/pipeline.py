@@ -91,52 +91,10 @@ def record_substep(sim) -> list:
                                [sim.free_velocity]))
     velocity = sim.free_velocity
     servos = sim.character.num_dofs > 0
-    limits = sim.joint_limits and servos
     if sim.contacts:
         launches += record_contacts(sim)
     if servos or sim.contacts:
-        passes = ((0, sim.free_velocity), (1, sim.velocity)) + (((2, sim.velocity),) if servos else ())
-        for refine, predicted in passes:
-            if limits and refine < 2:
-                launches.append(launch(sim, constraints.joint_limit_rows, n,
-                                       [s.q, s.qd, predicted, refine, m.dof_lower, m.dof_upper, h, sim.limit_time_constant,
-                                       LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
-                                       [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
-                                       sim.row_impulse]))
-            if servos:
-                launches.append(launch(sim, servo_limits.servo_rows, n,
-                                       [s.qd, predicted, refine, sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
-                                       m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
-                                       sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
-                                       [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
-                                       sim.rows_changed]))
-            launches += [
-                launch(sim, constraints.gather_rows, n,
-                       [sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
-                       sim.row_reference_velocity, sim.num_dof_rows, sim.rows_changed],
-                       [sim.row_index, sim.row_count, sim.row_bias]),
-                launch(sim, constraints.constraint_response, (n, sim.row_active.shape[1]),
-                       [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
-                       sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count],
-                       [sim.response, sim.delassus]),
-            ]
-            if servos:
-                launches.append(launch(sim, servo_limits.servo_condensation, n,
-                                       [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_changed,
-                                       sim.servo_schur, sim.servo_columns, sim.servo_solve],
-                                       [sim.row_bias, sim.delassus]))
-            launches += [
-                launch(sim, constraints.projected_gauss_seidel, n,
-                       [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
-                       sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed,
-                       sim.gathered_impulse],
-                       [sim.row_impulse]),
-                launch(sim, constraints.constrained_velocity, n,
-                       [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
-                       sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_dof_rows,
-                       sim.row_bias, sim.delassus, sim.servo_gain, h, sim.rows_changed],
-                       [sim._velocity_column]),
-            ]
+        launches += record_solve(sim)
         velocity = sim.velocity
     if servos:
         launches.append(launch(sim, dynamics.applied_servo_torque, (n, sim.character.num_dofs),
@@ -164,6 +122,60 @@ def record_substep(sim) -> list:
                                m.link_mass, s.link_transform, s.dof_anchor_world, s.dof_axis_world, s.link_moment,
                                s.link_rot_inertia],
                                [s.link_spatial_velocity, s.qd]))
+    return launches
+
+
+def record_solve(sim) -> list:
+    """The constraint solve of a substep that has rows (servos or contacts), into sim.velocity: 2 × ([joint-
+    limit rows] → servo rows → constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → servo condensation → PGS → constrained
+    velocity), the first pass predicted from the free velocity, the second from the first's; with servos a
+    third for the servo rows past their limits (the same solve again, for the envs that got some)."""
+    m, s, n, h = sim.model, sim.state, sim.num_envs, sim.timestep
+    servos = sim.character.num_dofs > 0
+    limits = sim.joint_limits and servos
+    launches = []
+    passes = ((0, sim.free_velocity), (1, sim.velocity)) + (((2, sim.velocity),) if servos else ())
+    for refine, predicted in passes:
+        if limits and refine < 2:
+            launches.append(launch(sim, constraints.joint_limit_rows, n,
+                                   [s.q, s.qd, predicted, refine, m.dof_lower, m.dof_upper, h, sim.limit_time_constant,
+                                   LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
+                                   [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
+                                   sim.row_impulse]))
+        if servos:
+            launches.append(launch(sim, servo_limits.servo_rows, n,
+                                   [s.qd, predicted, refine, sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
+                                   m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
+                                   sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
+                                   [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
+                                   sim.rows_changed]))
+        launches += [
+            launch(sim, constraints.gather_rows, n,
+                   [sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
+                   sim.row_reference_velocity, sim.num_dof_rows, sim.rows_changed],
+                   [sim.row_index, sim.row_count, sim.row_bias]),
+            launch(sim, constraints.constraint_response, (n, sim.row_active.shape[1]),
+                   [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
+                   sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count],
+                   [sim.response, sim.delassus]),
+        ]
+        if servos:
+            launches.append(launch(sim, servo_limits.servo_condensation, n,
+                                   [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_changed,
+                                   sim.servo_schur, sim.servo_columns, sim.servo_solve],
+                                   [sim.row_bias, sim.delassus]))
+        launches += [
+            launch(sim, constraints.projected_gauss_seidel, n,
+                   [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
+                   sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed,
+                   sim.gathered_impulse],
+                   [sim.row_impulse]),
+            launch(sim, constraints.constrained_velocity, n,
+                   [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
+                   sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_dof_rows,
+                   sim.row_bias, sim.delassus, sim.servo_gain, h, sim.rows_changed],
+                   [sim._velocity_column]),
+        ]
     return launches
 
 
