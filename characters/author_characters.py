@@ -146,48 +146,104 @@ def inertial(x, data):
     pos, mass, I = data
     x.add(f'<inertial pos="{v(*pos)}" mass="{f(mass)}" diaginertia="{v(*I)}"/>')
 
-def humanoid():
-    x = XML()
-    acts = []
-    x.open('<mujoco model="humanoid">')
-    x.add('<!-- warp-regail humanoid: 75 kg, 1.78 m adult male, de Leva (1996) segment parameters.')
-    x.add('     z up, faces +x, +y is its left; q = 0: standing, arms hanging, soles on z = 0.')
-    x.add('     Every 3-DOF joint = three hinges composed as intrinsic Euler angles in file order.')
-    x.add('     Generated numbers; see characters/README.md for sources and derivations. -->')
+def begin(x, model, comment, rgba):
+    """<mujoco> with its comment, compiler, option and the root <default>'s own lines; the <default> stays open."""
+    x.open(f'<mujoco model="{model}">')
+    for line in comment:
+        x.add(line)
     x.add('<compiler angle="degree"/>')
     x.add('<option timestep="0.0041666667" gravity="0 0 -9.81"/>')
     x.open('<default>')
     x.add('<joint type="hinge" armature="0.01" damping="0"/>')
-    x.add('<geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" rgba="0.80 0.62 0.50 1"/>')
+    x.add(f'<geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" rgba="{rgba}"/>')
     x.add('<position forcelimited="true"/>')
-    x.open('<default class="trunk">')
-    x.add('<joint armature="0.01"/>')
+
+def default_class(x, name, line):
+    x.open(f'<default class="{name}">')
+    x.add(line)
     x.close('</default>')
-    x.open('<default class="neck">')
-    x.add('<joint armature="0.02"/>')
-    x.close('</default>')
-    x.open('<default class="prox">')
-    x.add('<joint armature="0.01"/>')
-    x.close('</default>')
-    x.open('<default class="mid">')
-    x.add('<joint armature="0.015"/>')
-    x.close('</default>')
-    x.open('<default class="distal">')
-    x.add('<joint armature="0.03"/>')
-    x.close('</default>')
-    x.open('<default class="skin">')
-    x.add('<geom rgba="0.80 0.62 0.50 1"/>')
-    x.close('</default>')
-    x.open('<default class="cloth">')
-    x.add('<geom rgba="0.25 0.35 0.60 1"/>')
-    x.close('</default>')
-    x.open('<default class="shoe">')
-    x.add('<geom rgba="0.20 0.20 0.20 1"/>')
-    x.close('</default>')
+
+def open_world(x):
+    """Closes the <default> and opens <worldbody> with its light and floor."""
     x.close('</default>')
     x.open('<worldbody>')
     x.add('<light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>')
     x.add('<geom name="floor" type="plane" size="0 0 0.1" rgba="0.6 0.6 0.6 1"/>')
+
+def end(x, acts, custom):
+    """Closes <worldbody>, then the <actuator> and <custom> sections and <mujoco>; the file's text."""
+    x.close('</worldbody>')
+    x.open('<actuator>')
+    for a in acts:
+        x.add(a)
+    x.close('</actuator>')
+    x.open('<custom>')
+    for line in custom:
+        x.add(line)
+    x.close('</custom>')
+    x.close('</mujoco>')
+    return x.text()
+
+def humanoid_head(x, acts):
+    x.open(f'<body name="head" pos="0 0 {f(neck_z)}">')
+    joint_block(x, "neck", hum_ranges("neck", None), "neck", acts, HG["neck"])
+    inertial(x, hum["head"])
+    x.add('<geom name="neck" type="capsule" class="skin" fromto="0 0 0 0 0 0.06" size="0.05"/>')
+    x.add(f'<geom name="head" type="sphere" class="skin" pos="0 0 {f(Vhead - 0.10)}" size="0.10"/>')
+    x.close('</body>')
+
+def humanoid_arm(x, acts, side, sy):
+    x.open(f'<body name="{side}_upper_arm" pos="0 {f(sy * sh_y)} {f(shoulder_z)}">')
+    joint_block(x, f"{side}_shoulder", hum_ranges("shoulder", side), "prox", acts, HG["shoulder"])
+    inertial(x, hum["upper_arm"])
+    x.add(f'<geom name="{side}_upper_arm" type="capsule" class="cloth" fromto="0 0 -0.04 0 0 {f(-L["uarm"] + 0.045)}" size="0.045"/>')
+    x.open(f'<body name="{side}_lower_arm" pos="0 0 {f(-L["uarm"])}">')
+    joint_block(x, f"{side}_elbow", hum_ranges("elbow", side), "mid", acts, HG["elbow"])
+    inertial(x, hum["lower_arm"])
+    x.add(f'<geom name="{side}_lower_arm" type="capsule" class="skin" fromto="0 0 -0.035 0 0 {f(-L["farm"] + 0.04)}" size="0.035"/>')
+    x.open(f'<body name="{side}_hand" pos="0 0 {f(-L["farm"])}">')
+    joint_block(x, f"{side}_wrist", hum_ranges("wrist", side), "distal", acts, HG["wrist"])
+    inertial(x, hum["hand"])
+    x.add(f'<geom name="{side}_hand" type="capsule" class="skin" fromto="0 0 -0.035 0 0 -0.155" size="0.032"/>')
+    x.close('</body>')
+    x.close('</body>')
+    x.close('</body>')
+
+def humanoid_leg(x, acts, side, sy):
+    foot_half = (L["foot"] / 2, 0.049, (ankle_h - 0.015) / 2)
+    foot_pos = (-heel + L["foot"] / 2, 0, -ankle_h + foot_half[2])
+    x.open(f'<body name="{side}_thigh" pos="0 {f(sy * hip_y)} 0">')
+    joint_block(x, f"{side}_hip", hum_ranges("hip", side), "prox", acts, HG["hip"])
+    inertial(x, hum["thigh"])
+    x.add(f'<geom name="{side}_thigh" type="capsule" class="cloth" fromto="0 0 -0.09 0 0 {f(-L["thigh"] + 0.065)}" size="0.065"/>')
+    x.open(f'<body name="{side}_shin" pos="0 0 {f(-L["thigh"])}">')
+    joint_block(x, f"{side}_knee", hum_ranges("knee", side), "mid", acts, HG["knee"])
+    inertial(x, hum["shin"])
+    x.add(f'<geom name="{side}_shin" type="capsule" class="cloth" fromto="0 0 -0.06 0 0 {f(-L["shank"] + 0.06)}" size="0.055"/>')
+    x.open(f'<body name="{side}_foot" pos="0 0 {f(-L["shank"])}">')
+    joint_block(x, f"{side}_ankle", hum_ranges("ankle", side), "distal", acts, HG["ankle"])
+    inertial(x, hum["foot"])
+    x.add(f'<geom name="{side}_foot" type="box" class="shoe" pos="{v(*foot_pos)}" size="{v(*foot_half)}"/>')
+    x.close('</body>')
+    x.close('</body>')
+    x.close('</body>')
+
+HUMANOID_COMMENT = (
+    '<!-- warp-regail humanoid: 75 kg, 1.78 m adult male, de Leva (1996) segment parameters.',
+    '     z up, faces +x, +y is its left; q = 0: standing, arms hanging, soles on z = 0.',
+    '     Every 3-DOF joint = three hinges composed as intrinsic Euler angles in file order.',
+    '     Generated numbers; see characters/README.md for sources and derivations. -->',
+)
+
+def humanoid():
+    x = XML()
+    acts = []
+    begin(x, "humanoid", HUMANOID_COMMENT, "0.80 0.62 0.50 1")
+    for name, arm in (("trunk", 0.01), ("neck", 0.02), ("prox", 0.01), ("mid", 0.015), ("distal", 0.03)):
+        default_class(x, name, f'<joint armature="{f(arm)}"/>')
+    for name, rgba in (("skin", "0.80 0.62 0.50 1"), ("cloth", "0.25 0.35 0.60 1"), ("shoe", "0.20 0.20 0.20 1")):
+        default_class(x, name, f'<geom rgba="{rgba}"/>')
+    open_world(x)
     # pelvis
     x.open(f'<body name="pelvis" pos="0 0 {f(hip_h)}">')
     x.add('<freejoint name="root"/>')
@@ -199,66 +255,23 @@ def humanoid():
     inertial(x, hum["torso"])
     x.add('<geom name="abdomen" type="capsule" class="cloth" fromto="0 -0.04 0.10 0 0.04 0.10" size="0.10"/>')
     x.add(f'<geom name="chest" type="capsule" class="cloth" fromto="0 -0.05 {f(shoulder_z - 0.03)} 0 0.05 {f(shoulder_z - 0.03)}" size="0.11"/>')
-    # head
-    x.open(f'<body name="head" pos="0 0 {f(neck_z)}">')
-    joint_block(x, "neck", hum_ranges("neck", None), "neck", acts, HG["neck"])
-    inertial(x, hum["head"])
-    x.add('<geom name="neck" type="capsule" class="skin" fromto="0 0 0 0 0 0.06" size="0.05"/>')
-    x.add(f'<geom name="head" type="sphere" class="skin" pos="0 0 {f(Vhead - 0.10)}" size="0.10"/>')
-    x.close('</body>')
+    humanoid_head(x, acts)
     # arms (right first, AMP order)
     for side, sy in (("right", -1), ("left", 1)):
-        x.open(f'<body name="{side}_upper_arm" pos="0 {f(sy * sh_y)} {f(shoulder_z)}">')
-        joint_block(x, f"{side}_shoulder", hum_ranges("shoulder", side), "prox", acts, HG["shoulder"])
-        inertial(x, hum["upper_arm"])
-        x.add(f'<geom name="{side}_upper_arm" type="capsule" class="cloth" fromto="0 0 -0.04 0 0 {f(-L["uarm"] + 0.045)}" size="0.045"/>')
-        x.open(f'<body name="{side}_lower_arm" pos="0 0 {f(-L["uarm"])}">')
-        joint_block(x, f"{side}_elbow", hum_ranges("elbow", side), "mid", acts, HG["elbow"])
-        inertial(x, hum["lower_arm"])
-        x.add(f'<geom name="{side}_lower_arm" type="capsule" class="skin" fromto="0 0 -0.035 0 0 {f(-L["farm"] + 0.04)}" size="0.035"/>')
-        x.open(f'<body name="{side}_hand" pos="0 0 {f(-L["farm"])}">')
-        joint_block(x, f"{side}_wrist", hum_ranges("wrist", side), "distal", acts, HG["wrist"])
-        inertial(x, hum["hand"])
-        x.add(f'<geom name="{side}_hand" type="capsule" class="skin" fromto="0 0 -0.035 0 0 -0.155" size="0.032"/>')
-        x.close('</body>')
-        x.close('</body>')
-        x.close('</body>')
+        humanoid_arm(x, acts, side, sy)
     x.close('</body>')  # torso
     # legs
-    foot_half = (L["foot"] / 2, 0.049, (ankle_h - 0.015) / 2)
-    foot_pos = (-heel + L["foot"] / 2, 0, -ankle_h + foot_half[2])
     for side, sy in (("right", -1), ("left", 1)):
-        x.open(f'<body name="{side}_thigh" pos="0 {f(sy * hip_y)} 0">')
-        joint_block(x, f"{side}_hip", hum_ranges("hip", side), "prox", acts, HG["hip"])
-        inertial(x, hum["thigh"])
-        x.add(f'<geom name="{side}_thigh" type="capsule" class="cloth" fromto="0 0 -0.09 0 0 {f(-L["thigh"] + 0.065)}" size="0.065"/>')
-        x.open(f'<body name="{side}_shin" pos="0 0 {f(-L["thigh"])}">')
-        joint_block(x, f"{side}_knee", hum_ranges("knee", side), "mid", acts, HG["knee"])
-        inertial(x, hum["shin"])
-        x.add(f'<geom name="{side}_shin" type="capsule" class="cloth" fromto="0 0 -0.06 0 0 {f(-L["shank"] + 0.06)}" size="0.055"/>')
-        x.open(f'<body name="{side}_foot" pos="0 0 {f(-L["shank"])}">')
-        joint_block(x, f"{side}_ankle", hum_ranges("ankle", side), "distal", acts, HG["ankle"])
-        inertial(x, hum["foot"])
-        x.add(f'<geom name="{side}_foot" type="box" class="shoe" pos="{v(*foot_pos)}" size="{v(*foot_half)}"/>')
-        x.close('</body>')
-        x.close('</body>')
-        x.close('</body>')
+        humanoid_leg(x, acts, side, sy)
     x.close('</body>')  # pelvis
-    x.close('</worldbody>')
-    x.open('<actuator>')
-    for a in acts:
-        x.add(a)
-    x.close('</actuator>')
-    x.open('<custom>')
-    x.add('<text name="regail_feet" data="right_foot left_foot"/>')
-    x.add('<text name="regail_hands" data="right_hand left_hand"/>')
-    x.add('<text name="regail_head" data="head"/>')
-    x.add('<text name="regail_neck" data="torso"/>')
-    x.add(f'<numeric name="regail_head_top" data="0 0 {f(Vhead)}"/>')
-    x.add('<numeric name="regail_gaze_axis" data="1 0 0"/>')
-    x.close('</custom>')
-    x.close('</mujoco>')
-    return x.text()
+    return end(x, acts, [
+        '<text name="regail_feet" data="right_foot left_foot"/>',
+        '<text name="regail_hands" data="right_hand left_hand"/>',
+        '<text name="regail_head" data="head"/>',
+        '<text name="regail_neck" data="torso"/>',
+        f'<numeric name="regail_head_top" data="0 0 {f(Vhead)}"/>',
+        '<numeric name="regail_gaze_axis" data="1 0 0"/>',
+    ])
 
 # =============================================================================================
 # QUADRUPED (dog)
@@ -365,45 +378,8 @@ def capsule_along(p0, p1, t0, t1):
     b = np.asarray(p0) + t1 * (np.asarray(p1) - np.asarray(p0))
     return v(*a, *b)
 
-def quadruped():
-    x = XML()
-    acts = []
-    x.open('<mujoco model="quadruped">')
-    x.add('<!-- warp-regail quadruped: a 30 kg dog, 0.55 m at the withers, AI4Animation/MANN dog bone lengths x 1.1.')
-    x.add('     z up, faces +x, +y is its left; q = 0: standing, paws on z = 0.')
-    x.add('     Every 3-DOF joint = three hinges composed as intrinsic Euler angles in file order.')
-    x.add('     Generated numbers; see characters/README.md for sources and derivations. -->')
-    x.add('<compiler angle="degree"/>')
-    x.add('<option timestep="0.0041666667" gravity="0 0 -9.81"/>')
-    x.open('<default>')
-    x.add('<joint type="hinge" armature="0.01" damping="0"/>')
-    x.add('<geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" rgba="0.55 0.40 0.25 1"/>')
-    x.add('<position forcelimited="true"/>')
-    for name, arm in (("trunk", 0.01), ("prox", 0.015), ("mid", 0.02), ("distal", 0.03)):
-        x.open(f'<default class="{name}">')
-        x.add(f'<joint armature="{f(arm)}"/>')
-        x.close('</default>')
-    x.open('<default class="coat">')
-    x.add('<geom rgba="0.55 0.40 0.25 1"/>')
-    x.close('</default>')
-    x.open('<default class="dark">')
-    x.add('<geom rgba="0.22 0.16 0.10 1"/>')
-    x.close('</default>')
-    x.open('<default class="pad">')
-    x.add('<geom rgba="0.12 0.10 0.08 1"/>')
-    x.close('</default>')
-    x.close('</default>')
-    x.open('<worldbody>')
-    x.add('<light name="sun" pos="0 0 4" dir="0 0 -1" directional="true"/>')
-    x.add('<geom name="floor" type="plane" size="0 0 0.1" rgba="0.6 0.6 0.6 1"/>')
-    x.open(f'<body name="pelvis" pos="0 0 {f(pelvis_z)}">')
-    x.add('<freejoint name="root"/>')
-    inertial(x, dog["pelvis"])
-    x.add('<geom name="pelvis" type="capsule" class="dark" fromto="-0.07 0 -0.07 0.14 0 -0.075" size="0.09"/>')
-    x.open(f'<body name="chest" pos="{v(*spine_pos)}">')
-    joint_block(x, "spine", dog_ranges("spine", None), DARM["spine"], acts, DG["spine"])
-    inertial(x, dog["chest"])
-    x.add(f'<geom name="chest" type="capsule" class="dark" fromto="0 0 {f(chest_zc)} 0.19 0 {f(chest_zc)}" size="{f(chest_r)}"/>')
+def quadruped_head(x, acts):
+    """Neck and head, children of the chest."""
     x.open(f'<body name="neck" pos="{v(*neck_pos)}">')
     joint_block(x, "neck", dog_ranges("neck", None), DARM["neck"], acts, DG["neck"])
     inertial(x, dog["neck"])
@@ -415,58 +391,83 @@ def quadruped():
     x.add(f'<geom name="muzzle" type="capsule" class="coat" fromto="0.06 0 -0.02 {f(BONE["head"] - 0.032)} 0 -0.04" size="0.032"/>')
     x.close('</body>')
     x.close('</body>')
+
+def front_leg(x, acts, side, sy):
+    p = f"front_{side}"
+    x.open(f'<body name="{p}_upper" pos="{v(gh_rel[0], sy * gh_rel[1], gh_rel[2])}">')
+    joint_block(x, f"{p}_shoulder", dog_ranges("shoulder", side), DARM["shoulder"], acts, DG["shoulder"])
+    inertial(x, dog["f_upper"])
+    x.add(f'<geom name="{p}_upper" type="capsule" class="coat" fromto="{capsule_along((0, 0, 0), elbow_rel, 0.08, 0.85)}" size="0.035"/>')
+    x.open(f'<body name="{p}_lower" pos="{v(*elbow_rel)}">')
+    joint_block(x, f"{p}_elbow", dog_ranges("elbow", side), DARM["elbow"], acts, DG["elbow"])
+    inertial(x, dog["f_lower"])
+    x.add(f'<geom name="{p}_lower" type="capsule" class="coat" fromto="0 0 -0.02 0 0 {f(carpus_rel[2] + 0.025)}" size="0.022"/>')
+    x.open(f'<body name="{p}_paw" pos="{v(*carpus_rel)}">')
+    joint_block(x, f"{p}_carpus", dog_ranges("carpus", side), DARM["carpus"], acts, DG["carpus"])
+    inertial(x, dog["f_paw"])
+    x.add(f'<geom name="{p}_pastern" type="capsule" class="coat" fromto="0 0 -0.005 0.012 0 -0.03" size="0.018"/>')
+    x.add(f'<geom name="{p}_paw" type="sphere" class="pad" pos="{v(*fpaw_c)}" size="{f(fpaw_r)}"/>')
+    x.close('</body>')
+    x.close('</body>')
+    x.close('</body>')
+
+def hind_leg(x, acts, side, sy):
+    p = f"hind_{side}"
+    x.open(f'<body name="{p}_upper" pos="{v(hip_rel[0], sy * hip_rel[1], hip_rel[2])}">')
+    joint_block(x, f"{p}_hip", dog_ranges("hip", side), DARM["hip"], acts, DG["hip"])
+    inertial(x, dog["h_upper"])
+    x.add(f'<geom name="{p}_upper" type="capsule" class="coat" fromto="{capsule_along((0, 0, 0), stifle_rel, 0.12, 0.82)}" size="0.042"/>')
+    x.open(f'<body name="{p}_lower" pos="{v(*stifle_rel)}">')
+    joint_block(x, f"{p}_stifle", dog_ranges("stifle", side), DARM["stifle"], acts, DG["stifle"])
+    inertial(x, dog["h_lower"])
+    x.add(f'<geom name="{p}_lower" type="capsule" class="coat" fromto="{capsule_along((0, 0, 0), tarsus_rel, 0.10, 0.88)}" size="0.024"/>')
+    x.open(f'<body name="{p}_paw" pos="{v(*tarsus_rel)}">')
+    joint_block(x, f"{p}_tarsus", dog_ranges("tarsus", side), DARM["tarsus"], acts, DG["tarsus"])
+    inertial(x, dog["h_paw"])
+    x.add(f'<geom name="{p}_pastern" type="capsule" class="coat" fromto="0 0 -0.005 0.012 0 -0.055" size="0.018"/>')
+    x.add(f'<geom name="{p}_paw" type="sphere" class="pad" pos="{v(*hpaw_c)}" size="{f(hpaw_r)}"/>')
+    x.close('</body>')
+    x.close('</body>')
+    x.close('</body>')
+
+QUADRUPED_COMMENT = (
+    '<!-- warp-regail quadruped: a 30 kg dog, 0.55 m at the withers, AI4Animation/MANN dog bone lengths x 1.1.',
+    '     z up, faces +x, +y is its left; q = 0: standing, paws on z = 0.',
+    '     Every 3-DOF joint = three hinges composed as intrinsic Euler angles in file order.',
+    '     Generated numbers; see characters/README.md for sources and derivations. -->',
+)
+
+def quadruped():
+    x = XML()
+    acts = []
+    begin(x, "quadruped", QUADRUPED_COMMENT, "0.55 0.40 0.25 1")
+    for name, arm in (("trunk", 0.01), ("prox", 0.015), ("mid", 0.02), ("distal", 0.03)):
+        default_class(x, name, f'<joint armature="{f(arm)}"/>')
+    for name, rgba in (("coat", "0.55 0.40 0.25 1"), ("dark", "0.22 0.16 0.10 1"), ("pad", "0.12 0.10 0.08 1")):
+        default_class(x, name, f'<geom rgba="{rgba}"/>')
+    open_world(x)
+    x.open(f'<body name="pelvis" pos="0 0 {f(pelvis_z)}">')
+    x.add('<freejoint name="root"/>')
+    inertial(x, dog["pelvis"])
+    x.add('<geom name="pelvis" type="capsule" class="dark" fromto="-0.07 0 -0.07 0.14 0 -0.075" size="0.09"/>')
+    x.open(f'<body name="chest" pos="{v(*spine_pos)}">')
+    joint_block(x, "spine", dog_ranges("spine", None), DARM["spine"], acts, DG["spine"])
+    inertial(x, dog["chest"])
+    x.add(f'<geom name="chest" type="capsule" class="dark" fromto="0 0 {f(chest_zc)} 0.19 0 {f(chest_zc)}" size="{f(chest_r)}"/>')
+    quadruped_head(x, acts)
     for side, sy in (("right", -1), ("left", 1)):
-        p = f"front_{side}"
-        x.open(f'<body name="{p}_upper" pos="{v(gh_rel[0], sy * gh_rel[1], gh_rel[2])}">')
-        joint_block(x, f"{p}_shoulder", dog_ranges("shoulder", side), DARM["shoulder"], acts, DG["shoulder"])
-        inertial(x, dog["f_upper"])
-        x.add(f'<geom name="{p}_upper" type="capsule" class="coat" fromto="{capsule_along((0, 0, 0), elbow_rel, 0.08, 0.85)}" size="0.035"/>')
-        x.open(f'<body name="{p}_lower" pos="{v(*elbow_rel)}">')
-        joint_block(x, f"{p}_elbow", dog_ranges("elbow", side), DARM["elbow"], acts, DG["elbow"])
-        inertial(x, dog["f_lower"])
-        x.add(f'<geom name="{p}_lower" type="capsule" class="coat" fromto="0 0 -0.02 0 0 {f(carpus_rel[2] + 0.025)}" size="0.022"/>')
-        x.open(f'<body name="{p}_paw" pos="{v(*carpus_rel)}">')
-        joint_block(x, f"{p}_carpus", dog_ranges("carpus", side), DARM["carpus"], acts, DG["carpus"])
-        inertial(x, dog["f_paw"])
-        x.add(f'<geom name="{p}_pastern" type="capsule" class="coat" fromto="0 0 -0.005 0.012 0 -0.03" size="0.018"/>')
-        x.add(f'<geom name="{p}_paw" type="sphere" class="pad" pos="{v(*fpaw_c)}" size="{f(fpaw_r)}"/>')
-        x.close('</body>')
-        x.close('</body>')
-        x.close('</body>')
+        front_leg(x, acts, side, sy)
     x.close('</body>')  # chest
     for side, sy in (("right", -1), ("left", 1)):
-        p = f"hind_{side}"
-        x.open(f'<body name="{p}_upper" pos="{v(hip_rel[0], sy * hip_rel[1], hip_rel[2])}">')
-        joint_block(x, f"{p}_hip", dog_ranges("hip", side), DARM["hip"], acts, DG["hip"])
-        inertial(x, dog["h_upper"])
-        x.add(f'<geom name="{p}_upper" type="capsule" class="coat" fromto="{capsule_along((0, 0, 0), stifle_rel, 0.12, 0.82)}" size="0.042"/>')
-        x.open(f'<body name="{p}_lower" pos="{v(*stifle_rel)}">')
-        joint_block(x, f"{p}_stifle", dog_ranges("stifle", side), DARM["stifle"], acts, DG["stifle"])
-        inertial(x, dog["h_lower"])
-        x.add(f'<geom name="{p}_lower" type="capsule" class="coat" fromto="{capsule_along((0, 0, 0), tarsus_rel, 0.10, 0.88)}" size="0.024"/>')
-        x.open(f'<body name="{p}_paw" pos="{v(*tarsus_rel)}">')
-        joint_block(x, f"{p}_tarsus", dog_ranges("tarsus", side), DARM["tarsus"], acts, DG["tarsus"])
-        inertial(x, dog["h_paw"])
-        x.add(f'<geom name="{p}_pastern" type="capsule" class="coat" fromto="0 0 -0.005 0.012 0 -0.055" size="0.018"/>')
-        x.add(f'<geom name="{p}_paw" type="sphere" class="pad" pos="{v(*hpaw_c)}" size="{f(hpaw_r)}"/>')
-        x.close('</body>')
-        x.close('</body>')
-        x.close('</body>')
+        hind_leg(x, acts, side, sy)
     x.close('</body>')  # pelvis
-    x.close('</worldbody>')
-    x.open('<actuator>')
-    for a in acts:
-        x.add(a)
-    x.close('</actuator>')
-    x.open('<custom>')
-    x.add('<text name="regail_feet" data="front_right_paw front_left_paw hind_right_paw hind_left_paw"/>')
-    x.add('<text name="regail_head" data="head"/>')
-    x.add('<text name="regail_neck" data="neck"/>')
-    x.add('<numeric name="regail_head_top" data="0.03 0 0.065"/>')
-    x.add('<numeric name="regail_gaze_axis" data="1 0 0"/>')
-    x.close('</custom>')
-    x.close('</mujoco>')
-    return x.text()
+    return end(x, acts, [
+        '<text name="regail_feet" data="front_right_paw front_left_paw hind_right_paw hind_left_paw"/>',
+        '<text name="regail_head" data="head"/>',
+        '<text name="regail_neck" data="neck"/>',
+        '<numeric name="regail_head_top" data="0.03 0 0.065"/>',
+        '<numeric name="regail_gaze_axis" data="1 0 0"/>',
+    ])
 
 if __name__ == "__main__":
     with open(f"{OUT}/humanoid.xml", "w") as fh:
