@@ -29,6 +29,18 @@ def device(request):
     return request.param
 
 
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """For modules of small networks (pytestmark = pytest.mark.usefixtures("one_torch_thread")): a second
+    thread gains nothing and, spinning on a busy core, costs up to 10×."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 def random_state(character, rng, count):
     """Random non-zero states: angles inside the limits, random root pose and velocities."""
     from warp_regail.tools.validate import random_states
