@@ -41,6 +41,20 @@ def one_torch_thread():
     torch.set_num_threads(threads)
 
 
+@pytest.fixture(scope="module")
+def humanoid():
+    from warp_regail import load_character
+
+    return load_character("humanoid")
+
+
+@pytest.fixture(scope="module")
+def quadruped():
+    from warp_regail import load_character
+
+    return load_character("quadruped")
+
+
 def random_state(character, rng, count):
     """Random non-zero states: angles inside the limits, random root pose and velocities."""
     from warp_regail.tools.validate import random_states

@@ -14,7 +14,8 @@ from oracle import quat_distance
 from test_byoc import public
 from warp_regail.tools.convert import convert
 from test_cli import train
-from test_motion import CLIPS, deepmimic_forward_kinematics
+from test_motion import CLIPS
+from test_motion_import import deepmimic_forward_kinematics
 from test_training import SMALL
 from warp_regail import load_character
 from warp_regail.assets import motion
