@@ -10,7 +10,7 @@ from pxr import Usd, UsdGeom
 
 from conftest import random_policy_run
 from test_cli import train
-from test_motion import bvh_forward_kinematics
+from test_motion_import import bvh_forward_kinematics
 from warp_regail import load_character
 from warp_regail.assets.kinematics import rest_pose
 
