@@ -5,14 +5,17 @@
 # which also fills the kernel cache. Then it trains for SECONDS (SIGINT: the iteration ends, the checkpoint
 # is written), resuming gpu_runs/walk where it exists, and returns the run's checkpoint parts (each under
 # 16 MB), config.yaml and metrics.jsonl under $OUT/walk: copy them to gpu_runs/walk for the next call.
+# DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial.
 set -uo pipefail
 seconds=${1:?usage: gpu_segment.sh SECONDS [PROFILE]}
 profile=${2:-0}
 out=${OUT:-/tmp/out}
 run=gpu_runs/walk
+device=${DEVICE:-cuda}
+envs=${ENVS:-4096}
 mkdir -p "$out/walk"
-export PYTHONPATH="$PWD:$PYTHONPATH"
-nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader | tee "$out/gpu.txt"
+export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
+nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null | tee "$out/gpu.txt"
 
 if [ "$profile" = 1 ]; then
   timeout 240 python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
@@ -26,9 +29,9 @@ if [ -f "$run/checkpoint.pt" ]; then
   chmod -R u+w "$run"  # files that came back through the device tool are read-only
   start=(--resume "$run")
 else
-  start=(--envs 4096 --run-dir "$run")
+  start=(--envs "$envs" --run-dir "$run")
 fi
-timeout -s INT "$seconds" python3 train.py train --device cuda "${start[@]}" --no-usd > "$out/train.log" 2>&1
+timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > "$out/train.log" 2>&1
 cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"
 ls -la "$out/walk"
 tail -n 3 "$out/train.log"
