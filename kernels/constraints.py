@@ -41,10 +41,11 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
-from .dynamics import lu_solve
+from .dynamics import lower_transpose_solve, lu_solve, upper_solve
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
+ROW_LANES = wp.constant(32)  # threads per env over its gathered rows (one warp on CUDA); launches are (envs, ROW_LANES)
 
 
 @wp.kernel
@@ -229,23 +230,66 @@ def constraint_response(
     rows_changed: wp.array(dtype=int),
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
-    # scratch and output
-    response: wp.array3d(dtype=float),
+    # outputs, column c for gathered row c
+    right_response: wp.array3d(dtype=float),
+    left_response: wp.array3d(dtype=float),
+    left_support: wp.array3d(dtype=int),
+    left_count: wp.array2d(dtype=int),
+):
+    """The two halves of gathered row c's response: U⁻¹ J_cᵀ (the cubes' columns times their inverse masses)
+    dense in right_response[env, :, c], and L⁻ᵀ J_cᵀ (the cubes' columns as they are) as its nonzeros, the
+    first left_count[env, c] of left_response[env, :, c] at the columns left_support[env, :, c]. One thread
+    per (env, lane), a lane taking every ROW_LANES-th row, so that an env's rows are solved side by side."""
+    env, lane = wp.tid()
+    if rows_changed[env] == 0:
+        return
+    nv = factor.shape[1]
+    for c in range(lane, row_count[env], ROW_LANES):
+        for i in range(right_response.shape[1]):
+            right_response[env, i, c] = 0.0
+            left_response[env, i, c] = 0.0
+        r = row_index[env, c]
+        add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, right_response, c)
+        add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, left_response, c)
+        upper_solve(factor[env], dof_parent, right_response[env], c)
+        lower_transpose_solve(factor[env], dof_parent, left_response[env], c)
+        for i in range(nv, right_response.shape[1]):
+            cube = (i - nv) // 6
+            right_response[env, i, c] = right_response[env, i, c] * projectile_inverse_inertia(
+                projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
+        count = int(0)
+        for i in range(left_response.shape[1]):  # compacted in place: entry count <= i is read before it is written
+            value = left_response[env, i, c]
+            if value != 0.0:
+                left_response[env, count, c] = value
+                left_support[env, count, c] = i
+                count += 1
+        left_count[env, c] = count
+
+
+@wp.kernel
+def delassus_matrix(
+    rows_changed: wp.array(dtype=int),
+    row_count: wp.array(dtype=int),
+    right_response: wp.array3d(dtype=float),
+    left_response: wp.array3d(dtype=float),
+    left_support: wp.array3d(dtype=int),
+    left_count: wp.array2d(dtype=int),
+    # output
     delassus: wp.array2d(dtype=float),
 ):
-    """Column c of the Delassus matrix A = J G⁻¹ Jᵀ of the gathered rows, packed n × n (A[a, c] at a·n + c),
-    from the response column G⁻¹ J_cᵀ in response[env, :, c]: one thread per (env, row), so that an env's
-    columns are solved side by side (their loads of an env's factor are shared, their stores adjacent)."""
-    env, c = wp.tid()
-    n = row_count[env]
-    if rows_changed[env] == 0 or c >= n:
+    """A = J G⁻¹ Jᵀ of the gathered rows, packed n × n (A[a, c] at a·n + c): A[a, c] = (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ)
+    over the nonzeros of the former (constraint_response); lanes over the columns c as there."""
+    env, lane = wp.tid()
+    if rows_changed[env] == 0:
         return
-    for i in range(response.shape[1]):
-        response[env, i, c] = 0.0
-    add_row(env, row_index[env, c], 1.0, num_dof_rows, limit_side, row_jacobian, response, c)
-    inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, response, c)
-    for a in range(n):
-        delassus[env, a * n + c] = row_times(env, row_index[env, a], num_dof_rows, limit_side, row_jacobian, response, c)
+    n = row_count[env]
+    for c in range(lane, n, ROW_LANES):
+        for a in range(n):
+            value = float(0.0)
+            for k in range(left_count[env, a]):
+                value += left_response[env, k, a] * right_response[env, left_support[env, k, a], c]
+            delassus[env, a * n + c] = value
 
 
 @wp.kernel

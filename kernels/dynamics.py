@@ -398,15 +398,39 @@ def lu_factor(a: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int)):
 
 
 @wp.func
+def upper_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
+    """x[:, column] ← U⁻¹ x[:, column], lu_solve's first half. A row's Jacobian is zero off the paths from its
+    links to the root and this half keeps it so: DOFs where x is zero are skipped, leaving a path's work."""
+    for k in range(lu.shape[0] - 1, -1, -1):
+        value = x[k, column]
+        if value != 0.0:
+            i = dof_parent[k]
+            while i >= 0:
+                x[i, column] = x[i, column] - lu[i, k] * value
+                i = dof_parent[i]
+
+
+@wp.func
+def lower_transpose_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float),
+                          column: int):
+    """x[:, column] ← L⁻ᵀ x[:, column], skipping zeros as upper_solve does: as G⁻¹ = L⁻¹ U⁻¹, an entry of
+    J G⁻¹ Jᵀ is the dot product (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ) of two such path-sparse vectors."""
+    for k in range(lu.shape[0] - 1, -1, -1):
+        value = x[k, column]
+        if value != 0.0:
+            value = value / lu[k, k]
+            x[k, column] = value
+            j = dof_parent[k]
+            while j >= 0:
+                x[j, column] = x[j, column] - lu[k, j] * value
+                j = dof_parent[j]
+
+
+@wp.func
 def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
     """Solve (U L) y = x[:, column] in place with the factor of lu_factor."""
-    n = lu.shape[0]
-    for k in range(n - 1, -1, -1):
-        i = dof_parent[k]
-        while i >= 0:
-            x[i, column] = x[i, column] - lu[i, k] * x[k, column]
-            i = dof_parent[i]
-    for k in range(n):
+    upper_solve(lu, dof_parent, x, column)
+    for k in range(lu.shape[0]):
         value = x[k, column]
         j = dof_parent[k]
         while j >= 0:

@@ -3,7 +3,7 @@ the order they run (Simulator replays them, on CUDA as one graph per control ste
 
 A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
 the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × ([joint-limit rows] →
-servo rows → constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → servo condensation → PGS → constrained velocity) →
+servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → constrained velocity) →
 [servo rows past their limits → the same solve again, for the envs that got some] → applied servo torque →
 [contact impulses kept as warm starts, external ones added to the momentum target] → semi-implicit Euler
 of the character [and the cubes] → FK → spatial inertias → [momentum projection]. A control step ends
@@ -127,7 +127,7 @@ def record_substep(sim) -> list:
 
 def record_solve(sim) -> list:
     """The constraint solve of a substep that has rows (servos or contacts), into sim.velocity: 2 × ([joint-
-    limit rows] → servo rows → constraint response G⁻¹Jᵀ, J G⁻¹Jᵀ → servo condensation → PGS → constrained
+    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → constrained
     velocity), the first pass predicted from the free velocity, the second from the first's; with servos a
     third for the servo rows past their limits (the same solve again, for the envs that got some)."""
     m, s, n, h = sim.model, sim.state, sim.num_envs, sim.timestep
@@ -154,10 +154,13 @@ def record_solve(sim) -> list:
                    [sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
                    sim.row_reference_velocity, sim.num_dof_rows, sim.rows_changed],
                    [sim.row_index, sim.row_count, sim.row_bias]),
-            launch(sim, constraints.constraint_response, (n, sim.row_active.shape[1]),
+            launch(sim, constraints.constraint_response, (n, constraints.ROW_LANES),
                    [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
                    sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count],
-                   [sim.response, sim.delassus]),
+                   [sim.right_response, sim.left_response, sim.left_support, sim.left_count]),
+            launch(sim, constraints.delassus_matrix, (n, constraints.ROW_LANES),
+                   [sim.rows_changed, sim.row_count, sim.right_response, sim.left_response, sim.left_support,
+                   sim.left_count], [sim.delassus]),
         ]
         if servos:
             launches.append(launch(sim, servo_limits.servo_condensation, n,

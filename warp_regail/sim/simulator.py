@@ -164,7 +164,10 @@ class Simulator(Oracle):
         self.row_count = zeros(n, int)
         self.row_bias = zeros((n, rows))
         self.gathered_impulse = zeros((n, rows))  # PGS works on the gathered rows' impulses
-        self.response = zeros((n, columns, rows))  # column a: G⁻¹ J_aᵀ of gathered row a
+        self.right_response = zeros((n, columns, rows))  # column a: U⁻¹ J_aᵀ of gathered row a (constraints.py)
+        self.left_response = zeros((n, columns, rows))  # ... and the nonzeros of L⁻ᵀ J_aᵀ, at left_support
+        self.left_support = zeros((n, columns, rows), int)
+        self.left_count = zeros((n, rows), int)
         self.delassus = zeros((n, rows * rows))  # packed row_count × row_count
         self.servo_schur = zeros((n, dofs * dofs))  # K = (h Γ)⁻¹ − A_SS over the servo rows, and its LU
         self.servo_columns = zeros((n, rows * dofs))  # A_:S before condensation
