@@ -37,6 +37,8 @@ normal and two friction rows per collision slot in contact) from contact_rows.py
 active rows, builds A = J G⁻¹ Jᵀ, runs PGS and applies the impulses.
 """
 
+import functools
+
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
@@ -45,6 +47,8 @@ from .dynamics import lu_solve
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
+PGS_LANES = 32  # threads per env of the block PGS: one warp, so its reductions are shuffles and its barriers cheap
+PGS_TILE_GRANULE = 64  # the block PGS's impulse tile holds the row capacity rounded up to this: few sizes compile
 
 
 @wp.kernel
@@ -373,3 +377,94 @@ def projected_gauss_seidel(
         row_impulse[env, row_index[env, a]] = impulse[env, a]
 
 
+@functools.cache
+def projected_gauss_seidel_block(capacity: int):
+    """projected_gauss_seidel with a block of threads per env, launched as wp.launch_tiled(kernel, dim=num_envs,
+    block_dim=PGS_LANES) with the same arguments: the same sweeps, projections, early stop and write-back, but
+    the residual of a row, Σ_c A_ac λ_c, is summed across the lanes (lane l takes c ≡ l mod lanes, wp.tile_sum
+    adds the lanes) out of a shared-memory tile of the gathered impulses. A tile's size is a compile-time
+    constant, so the kernel is built per `capacity` (row_active.shape[1], at least row_count) rounded up to
+    PGS_TILE_GRANULE, each in a module of its own so that a new size compiles only this kernel.
+
+    Writing a tile element is a block barrier (Warp syncs after it), so every lane runs the scalar update of
+    a row and writes the same values, and reads all a row needs before the barriers of the reduction. On CPU
+    the block is one lane unless wp.config.enable_cpu_blocks, and one lane adds in the thread kernel's order."""
+    size = -(-capacity // PGS_TILE_GRANULE) * PGS_TILE_GRANULE
+
+    @wp.kernel(name="projected_gauss_seidel_block", module="unique", enable_backward=False)
+    def kernel(
+        row_index: wp.array2d(dtype=int),
+        row_count: wp.array(dtype=int),
+        row_bias: wp.array2d(dtype=float),
+        row_impedance: wp.array2d(dtype=float),
+        delassus: wp.array2d(dtype=float),
+        iterations: int,
+        num_dof_rows: int,
+        friction: float,
+        servo_gain: wp.array2d(dtype=float),
+        dof_torque_limit: wp.array(dtype=float),
+        h: float,
+        rows_changed: wp.array(dtype=int),
+        impulse: wp.array2d(dtype=float),  # unused (the shared tile stands in): kept so both kernels take the same arguments
+        row_impulse: wp.array2d(dtype=float),
+    ):
+        env, lane = wp.tid()
+        if rows_changed[env] == 0:
+            return
+        n = row_count[env]
+        dofs = servo_gain.shape[1]
+        lanes = wp.block_dim()
+        gathered = wp.tile_zeros(shape=size, dtype=float, storage="shared")
+        for a in range(n):
+            gathered[a] = row_impulse[env, row_index[env, a]]
+        settled = bool(False)
+        for iteration in range(iterations):
+            last = settled or iteration == iterations - 1
+            change = float(0.0)
+            largest = float(0.0)
+            for a in range(n):
+                r = row_index[env, a]
+                diagonal = delassus[env, a * n + a]
+                impedance = row_impedance[env, r]
+                regulariser = (1.0 - impedance) / impedance * diagonal
+                previous = gathered[a]
+                slot = (r - num_dof_rows) % 3
+                contact = wp.vec3()  # a contact's normal and friction impulses, read before the barriers
+                if r >= num_dof_rows:
+                    contact = wp.vec3(gathered[a - slot], gathered[a - slot + 1], gathered[a - slot + 2])
+                partial = wp.where(lane == 0, row_bias[env, a] + regulariser * previous, 0.0)  # the thread kernel's start
+                for c in range(lane, n, lanes):
+                    partial += delassus[env, a * n + c] * gathered[c]
+                residual = wp.tile_sum(wp.tile(partial))[0]
+                updated = previous - residual / (diagonal + regulariser)
+                value = float(0.0)
+                if r < dofs:
+                    value = wp.max(updated, 0.0)
+                elif r < num_dof_rows:
+                    compliance = 1.0 / (h * servo_gain[env, r - dofs])
+                    bound = h * dof_torque_limit[r - dofs]
+                    value = wp.clamp(previous - (residual + compliance * previous) / (diagonal + compliance), -bound, bound)
+                elif slot == 0:
+                    lowest = float(0.0)  # the last sweep's normal holds its friction (projected_gauss_seidel says why)
+                    if last and friction > 0.0:
+                        lowest = wp.length(wp.vec2(contact[1], contact[2])) / friction
+                    value = wp.max(updated, lowest)
+                else:
+                    bound = friction * contact[0]
+                    value = wp.clamp(updated, -bound, bound)
+                    if slot == 2:
+                        tangent = wp.vec2(contact[1], value)
+                        length = wp.length(tangent)
+                        if length > bound and length > 0.0:
+                            gathered[a - 1] = tangent[0] * bound / length
+                            value = tangent[1] * bound / length
+                gathered[a] = value
+                change = wp.max(change, wp.abs(value - previous))
+                largest = wp.max(largest, wp.abs(value))
+            if last:
+                break
+            settled = change <= PGS_TOLERANCE * largest
+        for a in range(lane, n, lanes):
+            row_impulse[env, row_index[env, a]] = gathered[a]
+
+    return kernel

@@ -1,3 +1,4 @@
+import contextlib
 import os
 
 import numpy as np
@@ -74,6 +75,33 @@ def kinematic_state(character, q, qd, device):
     forward_kinematics(model, state)
     link_velocities(model, state)
     return model, state
+
+
+@contextlib.contextmanager
+def cpu_block_lanes(block_dim):
+    """Warp's CPU backend runs a block as one lane unless wp.config.enable_cpu_blocks (then as block_dim
+    fibers): set inside for a block_dim above 1, for the launches and the simulators made there."""
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = block_dim > 1
+    try:
+        yield
+    finally:
+        wp.config.enable_cpu_blocks = saved
+
+
+def launch_pgs(pgs, inputs, outputs, device, block_dim=None):
+    """One solve of projected_gauss_seidel's arguments by the thread kernel (pgs "thread") or by the block
+    kernel ("block", built for row_index's width, block_dim lanes: constraints.PGS_LANES unless given)."""
+    from warp_regail.kernels import constraints
+
+    envs, capacity = inputs[0].shape
+    if pgs == "thread":
+        wp.launch(constraints.projected_gauss_seidel, dim=envs, inputs=inputs, outputs=outputs, device=device)
+        return
+    block_dim = block_dim or constraints.PGS_LANES
+    with cpu_block_lanes(block_dim):
+        wp.launch_tiled(constraints.projected_gauss_seidel_block(capacity), dim=envs, inputs=inputs, outputs=outputs,
+                        device=device, block_dim=block_dim)
 
 
 SMALL_RUN = ["device=cpu", "env.num_envs=2", "networks.policy_hidden=[32,32]", "networks.critic_hidden=[32]"]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import warp as wp
 
-from conftest import DATA, random_state
+from conftest import DATA, launch_pgs, random_state
 from warp_regail import load_character
-from warp_regail.kernels import constraints, contact_rows
+from warp_regail.kernels import contact_rows
 from warp_regail.kernels import contacts as contact_kernels
 from warp_regail.sim.simulator import Simulator
 from warp_regail.sim.terrain import Terrain, TerrainConfig
@@ -253,7 +253,8 @@ def test_contact_point_path_bends_as_mujoco_integrates_it(name, device):
 
 
 @pytest.mark.parametrize("iterations", [20, 21])
-def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sweeps(device, iterations):
+@pytest.mark.parametrize("pgs", ["thread", "block"])
+def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sweeps(device, iterations, pgs):
     """One contact whose friction impulse lifts its own normal, μ|A_nt| > A_nn (a hand dragged over the
     ground by a limb at max gains, seen under stress): plain Gauss–Seidel flips between pressed and slack on
     alternate sweeps. The impulses returned must hold the contact (J v⁺ ≥ v_ref, up to the softness R λ_n)
@@ -270,11 +271,10 @@ def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sw
         delassus=wp.array(delassus.reshape(1, 9).astype(np.float32), dtype=float, device=device),
     )
     impulse = wp.zeros((1, 3), dtype=float, device=device)
-    wp.launch(constraints.projected_gauss_seidel, dim=1, device=device,
-              inputs=list(arrays.values()) + [iterations, 0, friction, wp.zeros((1, 0), dtype=float, device=device),
-                                              wp.zeros(0, dtype=float, device=device), 1.0, wp.ones(1, dtype=int, device=device),
-                                              wp.zeros((1, 3), dtype=float, device=device)],
-              outputs=[impulse])  # no servo rows
+    launch_pgs(pgs, list(arrays.values()) + [iterations, 0, friction, wp.zeros((1, 0), dtype=float, device=device),
+                                             wp.zeros(0, dtype=float, device=device), 1.0, wp.ones(1, dtype=int, device=device),
+                                             wp.zeros((1, 3), dtype=float, device=device)],
+               [impulse], device)  # no servo rows
     normal, *tangent = impulse.numpy()[0].astype(np.float64)
     velocity = free_velocity + delassus @ np.array([normal, *tangent])
     softness = (1.0 - impedance) / impedance * delassus[0, 0] * normal

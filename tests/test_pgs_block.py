@@ -1,0 +1,71 @@
+"""The block PGS (a block of threads per env, the residuals summed with Warp tiles) against the thread PGS:
+the same solve up to float rounding."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from conftest import launch_pgs
+from warp_regail.kernels import constraints
+
+DOFS, SLOTS = 30, 60  # random problems: limit rows 0..29, servo rows 30..59, then 60 contacts of three rows
+CAPACITY = 2 * DOFS + 3 * SLOTS  # 240: not a multiple of the tile granule
+MIXES = [(0, 0, 1), (4, 4, 4), (10, 11, 13), (20, 30, 50), (3, 0, 0), (0, 20, 0), (2, 2, 3)]  # limit, servo, contact per env
+H, FRICTION = 1.0 / 240.0, 0.8
+
+
+def random_problem(rng):
+    """One env per mix, of 3, 24, 60, 200, 3, 20 and 13 rows: the gathered rows in the order gather_rows leaves
+    them, a random SPD Delassus matrix, penetrating normals, warm starts in their bounds; the last env's rows
+    did not change (its solve must not run)."""
+    envs = len(MIXES)
+    index, count = np.zeros((envs, CAPACITY), np.int32), np.zeros(envs, np.int32)
+    bias, delassus = np.zeros((envs, CAPACITY), np.float32), np.zeros((envs, CAPACITY * CAPACITY), np.float32)
+    warm = np.zeros((envs, CAPACITY), np.float32)
+    for env, (limits, servos, contacts) in enumerate(MIXES):
+        rows = sorted(rng.choice(DOFS, limits, replace=False)) + sorted(DOFS + rng.choice(DOFS, servos, replace=False))
+        rows += [2 * DOFS + 3 * slot + k for slot in sorted(rng.choice(SLOTS, contacts, replace=False)) for k in range(3)]
+        n = len(rows)
+        jacobian = rng.normal(size=(n, n + 8))
+        delassus[env, :n * n] = (jacobian @ jacobian.T / (n + 8) + 0.05 * np.eye(n)).ravel()
+        index[env, :n], count[env] = rows, n
+        for a, r in enumerate(rows):
+            normal = r >= 2 * DOFS and (r - 2 * DOFS) % 3 == 0
+            bias[env, a] = -abs(rng.normal()) if normal else rng.normal()
+            warm[env, r] = rng.uniform(0.0, 0.5) if r < DOFS or normal else rng.uniform(-0.2, 0.2)
+    changed = np.ones(envs, np.int32)
+    changed[-1] = 0
+    arrays = [wp.array(index, dtype=int), wp.array(count, dtype=int), wp.array(bias, dtype=float),
+              wp.array(rng.uniform(0.9, 0.99, (envs, CAPACITY)).astype(np.float32), dtype=float), wp.array(delassus, dtype=float)]
+    solver = [wp.array(rng.uniform(1.0, 50.0, (envs, DOFS)).astype(np.float32), dtype=float),
+              wp.array(rng.uniform(50.0, 300.0, DOFS).astype(np.float32), dtype=float), H, wp.array(changed, dtype=int)]
+    return arrays, solver, warm
+
+
+def solve(pgs, problem, iterations, device, block_dim=None):
+    arrays, solver, warm = problem
+    impulse = wp.array(warm, dtype=float, device=device)
+    inputs = [wp.clone(a, device=device) for a in arrays] + [iterations, 2 * DOFS, FRICTION]
+    inputs += [wp.clone(solver[0], device=device), wp.clone(solver[1], device=device), solver[2],
+               wp.clone(solver[3], device=device), wp.zeros(warm.shape, dtype=float, device=device)]
+    launch_pgs(pgs, inputs, [impulse], device, block_dim)
+    return impulse.numpy()
+
+
+@pytest.mark.parametrize("block_dim", [1, constraints.PGS_LANES])
+@pytest.mark.parametrize("iterations", [20, 200])
+def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, iterations):
+    """Limit, servo and contact rows in blocks of 3 to 200 rows, warm-started, at the default sweep count and at
+    one where every env stops early: impulses within 1e-5 of each env's largest, the env without a solve
+    left at its warm start; one lane adds as the thread kernel does, so there they are equal."""
+    for seed in range(3):
+        problem = random_problem(np.random.default_rng(seed))
+        thread = solve("thread", problem, iterations, device)
+        block = solve("block", problem, iterations, device, block_dim)
+        warm = problem[2]
+        for env in range(len(MIXES) - 1):
+            assert np.abs(thread[env] - warm[env]).max() > 1e-2  # the solve moved the impulses
+            assert np.abs(block[env] - thread[env]).max() <= 1e-5 * np.abs(thread[env]).max()
+        assert np.array_equal(block[-1], warm[-1]) and np.array_equal(thread[-1], warm[-1])
+        if block_dim == 1 and device == "cpu":
+            assert np.array_equal(block, thread)
