@@ -1,12 +1,16 @@
 """The block PGS (a block of threads per env, the residuals summed with Warp tiles) against the thread PGS:
-the same solve up to float rounding."""
+the same solve up to float rounding, on random problems and in the simulator."""
 
 import numpy as np
 import pytest
 import warp as wp
 
-from conftest import launch_pgs
+from conftest import cpu_block_lanes, launch_pgs
+from warp_regail import load_character
 from warp_regail.kernels import constraints
+from warp_regail.sim.projectiles import throw_at
+from warp_regail.sim.simulator import Simulator
+from warp_regail.tools.stress import lift_clear_of_ground
 
 DOFS, SLOTS = 30, 60  # random problems: limit rows 0..29, servo rows 30..59, then 60 contacts of three rows
 CAPACITY = 2 * DOFS + 3 * SLOTS  # 240: not a multiple of the tile granule
@@ -69,3 +73,40 @@ def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, i
         assert np.array_equal(block[-1], warm[-1]) and np.array_equal(thread[-1], warm[-1])
         if block_dim == 1 and device == "cpu":
             assert np.array_equal(block, thread)
+
+
+@pytest.mark.parametrize("cubes", [0, 1])
+def test_block_pgs_steps_the_simulator_as_the_thread_pgs(device, cubes):
+    """Humanoids standing on the ground at half gains (and with a cube thrown at the torso, which reaches it
+    within them): three control steps with pgs "block" (its lanes run on CPU as fibers) give
+    q and qd within 1e-4 of their largest of those of "thread". Not more steps: a 1e-6 rad/s change of the
+    start moves qd by as much within five (contacts and the solve's early stop amplify float rounding)."""
+    character = load_character("humanoid")
+    envs, rng = 4, np.random.default_rng(0)
+    q = np.tile(character.rest_q(), (envs, 1))
+    q[:, 7:] += rng.uniform(-0.1, 0.1, (envs, character.num_dofs))
+    target = q[:, 7:] + rng.uniform(-0.3, 0.3, (envs, character.num_dofs))
+    gains = [0.5 * np.tile(character.dof_array(name), (envs, 1)) for name in ("stiffness_max", "damping_max")]
+    states = []
+    for pgs in ("thread", "block"):
+        with cpu_block_lanes(constraints.PGS_LANES):  # block_dim 1 on CPU: only the PGS runs as lanes
+            sim = Simulator(character, envs, device, contacts=True, projectiles=cubes, pgs=pgs,
+                            block_dim=1 if device == "cpu" else None)
+        lift_clear_of_ground(sim, q.copy(), -0.005)
+        if cubes:
+            throw_at(sim, link=1, heading=1.0, elevation=0.2, distance=0.6, speed=6.0, size=0.2, mass=3.0)
+        sim.set_targets(target, *gains)
+        sim.clear_deepest()
+        for _ in range(3):
+            sim.step()
+        assert sim.contact_count.numpy().min() > 0
+        assert not cubes or float(sim.deepest_contact_distance("projectile").min(dim=1).values.max()) < sim.contact_margin  # each cube hit
+        states.append([sim.q.cpu().numpy(), sim.qd.cpu().numpy()])
+    for thread, block in zip(*states):
+        assert np.all(np.isfinite(block))
+        assert np.abs(block - thread).max() <= 1e-4 * np.abs(thread).max()
+
+
+def test_pgs_variant_is_checked(device):
+    with pytest.raises(ValueError, match="pgs must be one of"):
+        Simulator("humanoid", 1, device, pgs="warp")

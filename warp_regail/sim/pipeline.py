@@ -33,6 +33,16 @@ def launch(sim, kernel, dim, inputs, outputs=()):
                      block_dim=sim.block_dim)
 
 
+def launch_pgs(sim, inputs, outputs):
+    """The solve's PGS: one thread per env (sim.pgs "thread"), or one block of constraints.PGS_LANES threads per
+    env ("block"), whose kernel is built for the row capacity."""
+    if sim.pgs == "thread":
+        return launch(sim, constraints.projected_gauss_seidel, sim.num_envs, inputs, outputs)
+    kernel = constraints.projected_gauss_seidel_block(sim.row_active.shape[1])
+    return wp.launch_tiled(kernel, dim=sim.num_envs, inputs=inputs, outputs=list(outputs), device=sim.device, record_cmd=True,
+                           block_dim=constraints.PGS_LANES)
+
+
 def record_kinematics(sim) -> list:
     """FK and spatial inertias at the current q."""
     m, s, n = sim.model, sim.state, sim.num_envs
@@ -165,11 +175,10 @@ def record_solve(sim) -> list:
                                    sim.servo_schur, sim.servo_columns, sim.servo_solve],
                                    [sim.row_bias, sim.delassus]))
         launches += [
-            launch(sim, constraints.projected_gauss_seidel, n,
-                   [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
-                   sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed,
-                   sim.gathered_impulse],
-                   [sim.row_impulse]),
+            launch_pgs(sim, [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus,
+                             sim.pgs_iterations, sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h,
+                             sim.rows_changed, sim.gathered_impulse],
+                       [sim.row_impulse]),
             launch(sim, constraints.constrained_velocity, n,
                    [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
                    sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_dof_rows,

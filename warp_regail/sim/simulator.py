@@ -35,6 +35,7 @@ JOINT_LIMIT_TOLERANCE = 0.05  # rad: what the joint-limit rows hold (pipeline.LI
 PGS_ITERATIONS = 20
 BLOCK_DIM_CUDA = 32  # threads per block on CUDA: ×2.25 over 256 at 4096 envs without contacts on an H100 (issue 13)
 BLOCK_DIM_DEFAULT = 256  # Warp's default (the only block size its CPU backend knows of)
+PGS_VARIANTS = ("thread", "block")  # Simulator(pgs=...): one thread per env, or a block of threads per env
 
 
 def _assign(destination: wp.array, value):
@@ -59,6 +60,9 @@ class Simulator(Oracle):
     `projectiles` cubes per env (contacts only) are parked until set_projectiles throws them.
     `block_dim` is the threads per block of every recorded launch; None: BLOCK_DIM_CUDA on CUDA (one thread
     per env runs long, so small blocks spread the envs over more SMs), Warp's default on CPU.
+    `pgs` picks the PGS kernel: "thread" (one thread per env) or "block" (constraints.PGS_LANES threads per env
+    share each row's residual; the same solve up to float rounding; one lane on CPU unless
+    wp.config.enable_cpu_blocks was set when the simulator was built).
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -67,7 +71,8 @@ class Simulator(Oracle):
                  pgs_iterations: int = PGS_ITERATIONS, contacts: bool = False, terrain: Terrain | None = None,
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
-                 max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None):
+                 max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None,
+                 pgs: str = "thread"):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -86,6 +91,9 @@ class Simulator(Oracle):
         if self.limit_time_constant < 2.0 * self.timestep * (1.0 - 1e-6):
             raise ValueError(f"limit_time_constant {self.limit_time_constant} s is below 2·timestep = {2 * self.timestep} s (unstable)")
         self.pgs_iterations = int(pgs_iterations)
+        if pgs not in PGS_VARIANTS:
+            raise ValueError(f"pgs must be one of {PGS_VARIANTS}, got {pgs!r}")
+        self.pgs = pgs
         self.gravity = wp.vec3(*(character.gravity if gravity else (0.0, 0.0, 0.0)))
         self.model = Model.from_character(character, num_envs, device)
         self.device = self.model.device
