@@ -16,3 +16,9 @@ def test_profile_covers_every_stage_and_fallen_characters_carry_more_contacts(de
         assert "total" in profile_table(profile)
     assert standing["state"] == "standing" and fallen["state"] == "fallen"
     assert fallen["contacts_per_env"] > 1.5 * standing["contacts_per_env"]  # lying on the ground: many more rows
+
+
+def test_block_pgs_is_benched_and_profiled_as_its_own_stage(device):
+    run = bench_physics("humanoid", device, envs=2, seconds=0.1, contacts=True, profile=True, pgs="block")
+    assert run["pgs"] == "block" and run["env_substeps_per_s"] > 0.0
+    assert "projected_gauss_seidel_block" in run["profile"] and "projected_gauss_seidel" not in run["profile"]

@@ -103,6 +103,7 @@ CASES = [
     ("bench physics --seconds 0", 2, "argument --seconds: must be positive, got 0"),
     ("bench physics --block-dim 2048", 2, "argument --block-dim: must be at most 1024, got 2048"),
     ("bench physics --block-dim 0", 2, "argument --block-dim: must be at least 1, got 0"),
+    ("bench physics --pgs warp", 2, "argument --pgs: invalid choice: 'warp'"),
     ("bench walking", 2, "argument what: invalid choice: 'walking'"),
 ]
 if NO_GPU:
@@ -154,10 +155,12 @@ def test_with_json_the_error_is_also_the_last_stdout_line(places, monkeypatch, c
 def test_the_command_line_names_the_package_constants_it_checks_against():
     from warp_regail.io.usd import EXTENSIONS
     from warp_regail.runner import CHECKPOINT, POLICY
+    from warp_regail.sim.simulator import PGS_VARIANTS
     from warp_regail.tools.ship import FILES
 
     assert set(cli_arguments.USD_EXTENSIONS) == set(EXTENSIONS) and (cli_arguments.CHECKPOINT, cli_arguments.POLICY) == (CHECKPOINT, POLICY)
     assert set(cli_arguments.SHIPPED_FILES) == set(FILES)
+    assert cli_arguments.PGS_VARIANTS == PGS_VARIANTS
 
 
 def test_parsing_and_checking_import_neither_torch_nor_warp(tmp_path):

@@ -189,10 +189,11 @@ def check_ship(args):
                           f"({', '.join(SHIPPED_FILES)}); choose a new directory")
 
 
-# warp_regail.io.usd.EXTENSIONS, warp_regail.runner.CHECKPOINT and POLICY, warp_regail.tools.ship.FILES: named here to
-# check paths before importing warp or torch
+# warp_regail.io.usd.EXTENSIONS, warp_regail.runner.CHECKPOINT and POLICY, warp_regail.tools.ship.FILES,
+# warp_regail.sim.simulator.PGS_VARIANTS: named here to check paths and choices before importing warp or torch
 USD_EXTENSIONS, CHECKPOINT, POLICY = (".usd", ".usdc", ".usda"), "checkpoint.pt", "policy.pt"
 SHIPPED_FILES = (POLICY, "config.yaml", "README.md")
+PGS_VARIANTS = ("thread", "block")
 
 
 # configs/ of the checkout that train.py runs from: beside warp_regail/, as train.py is
@@ -390,5 +391,7 @@ def add_character_commands(commands, run: dict):
     bench.add_argument("--state", choices=["standing", "fallen"], default="standing",
                        help="fallen: lying on the ground after a ragdoll fall (implies --contacts)")
     bench.add_argument("--profile", action="store_true", help="time per pipeline stage (a table, and 'profile' in --json)")
+    bench.add_argument("--pgs", choices=PGS_VARIANTS, default="thread",
+                       help="PGS kernel: one thread per env (default) or a block of threads per env (one lane on CPU)")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=run["bench"], check=lambda args: check_device(args.device))

@@ -6,7 +6,7 @@ The `fallen` state drops the characters from random poses and lets them settle a
 before timing: lying characters carry many more contact rows than standing ones.
 
     python -m warp_regail.tools.bench --character humanoid --device cpu --envs 1 16 256 [--contacts [--terrain perlin]]
-        [--state fallen] [--profile]
+        [--state fallen] [--profile] [--pgs thread|block]
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 import warp as wp
 
 from warp_regail import load_character
-from warp_regail.sim.simulator import Simulator
+from warp_regail.sim.simulator import PGS_VARIANTS, Simulator
 from warp_regail.sim.terrain import Terrain, TerrainConfig
 from warp_regail.tools.stress import lift_clear_of_ground
 from warp_regail.tools.validate import random_states
@@ -108,11 +108,12 @@ def fall(simulator, rng, field):
 
 def bench_physics(character, device: str | None = None, envs: int = 1, seconds: float = 2.0, timestep: float = 1.0 / 240.0,
                   substeps: int = 8, contacts: bool = False, terrain: str = "flat", block_dim: int | None = None,
-                  state: str = "standing", profile: bool = False) -> dict:
+                  state: str = "standing", profile: bool = False, pgs: str = "thread") -> dict:
     """Steady-state rates with servos at random targets and gains inside their ranges, gravity on;
     with `contacts` the character starts standing on the ground (plane, or a Perlin heightfield), or
-    with `state` "fallen" lying on it after a fall (see `fall`), servos off. `block_dim` is the Simulator's (None:
-    its default for the device); `profile` adds "profile" (stage_profile) over a tenth of the timed steps."""
+    with `state` "fallen" lying on it after a fall (see `fall`), servos off. `block_dim` and `pgs` are the
+    Simulator's (block_dim None: its default for the device); `profile` adds "profile" (stage_profile) over a
+    tenth of the timed steps."""
     if isinstance(character, str):
         character = load_character(character)
     if state not in ("standing", "fallen"):
@@ -121,7 +122,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         raise ValueError("the fallen state needs contacts")
     field = Terrain(TerrainConfig(kind="perlin"), envs, device) if contacts and terrain == "perlin" else None
     simulator = Simulator(character, envs, device=device, timestep=timestep, substeps=substeps, contacts=contacts, terrain=field,
-                          block_dim=block_dim)
+                          block_dim=block_dim, pgs=pgs)
     rng = np.random.default_rng(0)
     if state == "fallen":
         fall(simulator, rng, field)
@@ -154,6 +155,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         "device_name": wp.get_device(device).name,
         "envs": envs,
         "block_dim": simulator.block_dim,
+        "pgs": pgs,
         "timestep_s": timestep,
         "substeps": substeps,
         "control_steps": steps,
@@ -184,10 +186,12 @@ def main():
     parser.add_argument("--block-dim", type=int, default=None)
     parser.add_argument("--state", choices=["standing", "fallen"], default="standing")
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--pgs", choices=PGS_VARIANTS, default="thread")
     args = parser.parse_args()
     for envs in args.envs:
         result = bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts or args.state == "fallen",
-                               terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile)
+                               terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile,
+                               pgs=args.pgs)
         if args.profile:
             print(profile_table(result["profile"]))
         print(json.dumps(result))
