@@ -37,6 +37,8 @@ normal and two friction rows per collision slot in contact) from contact_rows.py
 active rows, builds A = J G⁻¹ Jᵀ, runs PGS and applies the impulses.
 """
 
+import functools
+
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
@@ -46,6 +48,8 @@ from .dynamics import lower_transpose_solve, lu_solve, upper_solve
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
 ROW_LANES = wp.constant(32)  # threads per env over its gathered rows (one warp on CUDA); launches are (envs, ROW_LANES)
+PGS_LANES = 32  # threads per env of the block PGS: one warp, so its reductions are shuffles and its barriers cheap
+PGS_TILE_GRANULE = 64  # the block PGS's impulse tile holds the row capacity rounded up to this: few sizes compile
 
 
 @wp.kernel
@@ -337,6 +341,64 @@ def constrained_velocity(
         velocity[env, i, 0] = velocity[env, i, 0] + free_velocity[env, i]
 
 
+@wp.func
+def projected_impulse(
+    env: int,
+    r: int,
+    previous: float,
+    residual: float,
+    diagonal: float,
+    regulariser: float,
+    contact: wp.vec3,
+    last: bool,
+    num_dof_rows: int,
+    friction: float,
+    servo_gain: wp.array2d(dtype=float),
+    dof_torque_limit: wp.array(dtype=float),
+    h: float,
+):
+    """Row r's Gauss–Seidel update from its residual, projected: a limit onto λ ≥ 0; a servo row, regularised by
+    its servo's compliance, onto ±h·torque_limit; a contact's normal onto λ_n ≥ 0, its two friction impulses
+    onto the disk |λ_t| ≤ μ λ_n (Coulomb). `contact` holds the row's contact impulses (normal, friction 1, 2)
+    as they are now. Returns the new impulse and the contact's first friction impulse, rescaled onto the disk
+    by its second row (unchanged otherwise)."""
+    dofs = servo_gain.shape[1]
+    updated = previous - residual / (diagonal + regulariser)
+    slot = (r - num_dof_rows) % 3  # a contact's three rows are gathered together: a − slot is its normal
+    if r < dofs:
+        return wp.vec2(wp.max(updated, 0.0), contact[1])
+    if r < num_dof_rows:
+        compliance = 1.0 / (h * servo_gain[env, r - dofs])  # the servo's own softness: p = h (τ − g Δ) inside the box
+        bound = h * dof_torque_limit[r - dofs]
+        return wp.vec2(wp.clamp(previous - (residual + compliance * previous) / (diagonal + compliance), -bound, bound), contact[1])
+    if slot == 0:
+        # Where friction levers a limb out of the ground (μ|A_nt| > A_nn), sweeps alternate between
+        # pressed (friction at μλ_n) and slack (λ_n = 0, friction 0) and stop in either. In the last
+        # sweep the normal keeps at least the |λ_t|/μ its friction needs: both phases end pressed.
+        lowest = float(0.0)
+        if last and friction > 0.0:
+            lowest = wp.length(wp.vec2(contact[1], contact[2])) / friction
+        return wp.vec2(wp.max(updated, lowest), contact[1])
+    bound = friction * contact[0]
+    value = wp.clamp(updated, -bound, bound)
+    first = contact[1]
+    if slot == 2:
+        length = wp.length(wp.vec2(first, value))
+        if length > bound and length > 0.0:
+            first = first * bound / length
+            value = value * bound / length
+    return wp.vec2(value, first)
+
+
+@wp.func
+def contact_impulses(a: int, r: int, num_dof_rows: int, impulse: wp.array(dtype=float)):
+    """The impulses (normal, friction 1, friction 2) of the contact of gathered row a, zero for a DOF row."""
+    if r < num_dof_rows:
+        return wp.vec3()
+    first = a - (r - num_dof_rows) % 3
+    return wp.vec3(impulse[first], impulse[first + 1], impulse[first + 2])
+
+
 @wp.kernel
 def projected_gauss_seidel(
     row_index: wp.array2d(dtype=int),
@@ -357,14 +419,11 @@ def projected_gauss_seidel(
     row_impulse: wp.array2d(dtype=float),
 ):
     """Gauss–Seidel sweeps over the active rows (gathered by gather_rows, servo rows condensed by
-    servo_condensation). Limit impulses are projected onto λ ≥ 0; a servo row's, regularised by its servo's
-    compliance, onto ±h·torque_limit; a contact's normal impulse onto λ_n ≥ 0 and then its two friction
-    impulses onto the disk |λ_t| ≤ μ λ_n (Coulomb)."""
+    servo_condensation), each row projected by projected_impulse."""
     env = wp.tid()
     if rows_changed[env] == 0:
         return
     n = row_count[env]
-    dofs = servo_gain.shape[1]
     for a in range(n):
         impulse[env, a] = row_impulse[env, row_index[env, a]]
     settled = bool(False)
@@ -381,31 +440,12 @@ def projected_gauss_seidel(
             residual = row_bias[env, a] + regulariser * previous
             for c in range(n):
                 residual += delassus[env, a * n + c] * impulse[env, c]
-            updated = previous - residual / (diagonal + regulariser)
-            slot = (r - num_dof_rows) % 3  # a contact's three rows are gathered together: a − slot is its normal
-            if r < dofs:
-                impulse[env, a] = wp.max(updated, 0.0)
-            elif r < num_dof_rows:
-                compliance = 1.0 / (h * servo_gain[env, r - dofs])  # the servo's own softness: p = h (τ − g Δ) inside the box
-                bound = h * dof_torque_limit[r - dofs]
-                impulse[env, a] = wp.clamp(previous - (residual + compliance * previous) / (diagonal + compliance), -bound, bound)
-            elif slot == 0:
-                # Where friction levers a limb out of the ground (μ|A_nt| > A_nn), sweeps alternate between
-                # pressed (friction at μλ_n) and slack (λ_n = 0, friction 0) and stop in either. In the last
-                # sweep the normal keeps at least the |λ_t|/μ its friction needs: both phases end pressed.
-                lowest = float(0.0)
-                if last and friction > 0.0:
-                    lowest = wp.length(wp.vec2(impulse[env, a + 1], impulse[env, a + 2])) / friction
-                impulse[env, a] = wp.max(updated, lowest)
-            else:
-                bound = friction * impulse[env, a - slot]
-                impulse[env, a] = wp.clamp(updated, -bound, bound)
-                if slot == 2:
-                    tangent = wp.vec2(impulse[env, a - 1], impulse[env, a])
-                    length = wp.length(tangent)
-                    if length > bound and length > 0.0:
-                        impulse[env, a - 1] = tangent[0] * bound / length
-                        impulse[env, a] = tangent[1] * bound / length
+            update = projected_impulse(env, r, previous, residual, diagonal, regulariser,
+                                       contact_impulses(a, r, num_dof_rows, impulse[env]), last, num_dof_rows, friction,
+                                       servo_gain, dof_torque_limit, h)
+            impulse[env, a] = update[0]
+            if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2:
+                impulse[env, a - 1] = update[1]
             change = wp.max(change, wp.abs(impulse[env, a] - previous))
             size = wp.max(size, wp.abs(impulse[env, a]))
         if last:
@@ -417,3 +457,76 @@ def projected_gauss_seidel(
         row_impulse[env, row_index[env, a]] = impulse[env, a]
 
 
+@functools.cache
+def projected_gauss_seidel_block(capacity: int):
+    """projected_gauss_seidel with a block of threads per env, launched as wp.launch_tiled(kernel, dim=num_envs,
+    block_dim=PGS_LANES) with the same arguments: the same sweeps, projections, early stop and write-back, but
+    the residual of a row, Σ_c A_ac λ_c, is summed across the lanes (lane l takes c ≡ l mod lanes, wp.tile_sum
+    adds the lanes) out of a shared-memory tile of the gathered impulses. A tile's size is a compile-time
+    constant, so the kernel is built per `capacity` (row_active.shape[1], at least row_count) rounded up to
+    PGS_TILE_GRANULE, each in a module of its own so that a new size compiles only this kernel.
+
+    Writing a tile element is a block barrier (Warp syncs after it), so every lane runs the scalar update of
+    a row and writes the same values, and reads all a row needs before the barriers of the reduction. On CPU
+    the block is one lane unless wp.config.enable_cpu_blocks, and one lane adds in the thread kernel's order."""
+    size = -(-capacity // PGS_TILE_GRANULE) * PGS_TILE_GRANULE
+
+    @wp.kernel(name="projected_gauss_seidel_block", module="unique", enable_backward=False)
+    def kernel(
+        row_index: wp.array2d(dtype=int),
+        row_count: wp.array(dtype=int),
+        row_bias: wp.array2d(dtype=float),
+        row_impedance: wp.array2d(dtype=float),
+        delassus: wp.array2d(dtype=float),
+        iterations: int,
+        num_dof_rows: int,
+        friction: float,
+        servo_gain: wp.array2d(dtype=float),
+        dof_torque_limit: wp.array(dtype=float),
+        h: float,
+        rows_changed: wp.array(dtype=int),
+        impulse: wp.array2d(dtype=float),  # unused (the shared tile stands in): kept so both kernels take the same arguments
+        row_impulse: wp.array2d(dtype=float),
+    ):
+        env, lane = wp.tid()
+        if rows_changed[env] == 0:
+            return
+        n = row_count[env]
+        lanes = wp.block_dim()
+        gathered = wp.tile_zeros(shape=size, dtype=float, storage="shared")
+        for a in range(n):
+            gathered[a] = row_impulse[env, row_index[env, a]]
+        settled = bool(False)
+        for iteration in range(iterations):
+            last = settled or iteration == iterations - 1
+            change = float(0.0)
+            largest = float(0.0)
+            for a in range(n):
+                r = row_index[env, a]
+                diagonal = delassus[env, a * n + a]
+                impedance = row_impedance[env, r]
+                regulariser = (1.0 - impedance) / impedance * diagonal
+                previous = gathered[a]
+                contact = wp.vec3()  # a contact's impulses, read before the barriers
+                if r >= num_dof_rows:
+                    first = a - (r - num_dof_rows) % 3
+                    contact = wp.vec3(gathered[first], gathered[first + 1], gathered[first + 2])
+                partial = wp.where(lane == 0, row_bias[env, a] + regulariser * previous, 0.0)  # the thread kernel's start
+                for c in range(lane, n, lanes):
+                    partial += delassus[env, a * n + c] * gathered[c]
+                residual = wp.tile_sum(wp.tile(partial))[0]
+                update = projected_impulse(env, r, previous, residual, diagonal, regulariser, contact, last, num_dof_rows,
+                                           friction, servo_gain, dof_torque_limit, h)
+                value = update[0]
+                if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2:
+                    gathered[a - 1] = update[1]
+                gathered[a] = value
+                change = wp.max(change, wp.abs(value - previous))
+                largest = wp.max(largest, wp.abs(value))
+            if last:
+                break
+            settled = change <= PGS_TOLERANCE * largest
+        for a in range(lane, n, lanes):
+            row_impulse[env, row_index[env, a]] = gathered[a]
+
+    return kernel

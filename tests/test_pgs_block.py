@@ -1,0 +1,113 @@
+"""The block PGS (a block of threads per env, the residuals summed with Warp tiles) against the thread PGS:
+the same solve up to float rounding, on random problems and in the simulator."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from conftest import cpu_block_lanes, launch_pgs
+from warp_regail import load_character
+from warp_regail.kernels import constraints
+from warp_regail.sim.projectiles import throw_at
+from warp_regail.sim.simulator import Simulator
+from warp_regail.tools.stress import lift_clear_of_ground
+
+DOFS, SLOTS = 30, 60  # random problems: limit rows 0..29, servo rows 30..59, then 60 contacts of three rows
+CAPACITY = 2 * DOFS + 3 * SLOTS  # 240: not a multiple of the tile granule
+MIXES = [(0, 0, 1), (4, 4, 4), (10, 11, 13), (20, 30, 50), (3, 0, 0), (0, 20, 0), (2, 2, 3)]  # limit, servo, contact per env
+H, FRICTION = 1.0 / 240.0, 0.8
+
+
+def random_problem(rng):
+    """One env per mix, of 3, 24, 60, 200, 3, 20 and 13 rows: the gathered rows in the order gather_rows leaves
+    them, a random SPD Delassus matrix, penetrating normals, warm starts in their bounds; the last env's rows
+    did not change (its solve must not run)."""
+    envs = len(MIXES)
+    index, count = np.zeros((envs, CAPACITY), np.int32), np.zeros(envs, np.int32)
+    bias, delassus = np.zeros((envs, CAPACITY), np.float32), np.zeros((envs, CAPACITY * CAPACITY), np.float32)
+    warm = np.zeros((envs, CAPACITY), np.float32)
+    for env, (limits, servos, contacts) in enumerate(MIXES):
+        rows = sorted(rng.choice(DOFS, limits, replace=False)) + sorted(DOFS + rng.choice(DOFS, servos, replace=False))
+        rows += [2 * DOFS + 3 * slot + k for slot in sorted(rng.choice(SLOTS, contacts, replace=False)) for k in range(3)]
+        n = len(rows)
+        jacobian = rng.normal(size=(n, n + 8))
+        delassus[env, :n * n] = (jacobian @ jacobian.T / (n + 8) + 0.05 * np.eye(n)).ravel()
+        index[env, :n], count[env] = rows, n
+        for a, r in enumerate(rows):
+            normal = r >= 2 * DOFS and (r - 2 * DOFS) % 3 == 0
+            bias[env, a] = -abs(rng.normal()) if normal else rng.normal()
+            warm[env, r] = rng.uniform(0.0, 0.5) if r < DOFS or normal else rng.uniform(-0.2, 0.2)
+    changed = np.ones(envs, np.int32)
+    changed[-1] = 0
+    arrays = [wp.array(index, dtype=int), wp.array(count, dtype=int), wp.array(bias, dtype=float),
+              wp.array(rng.uniform(0.9, 0.99, (envs, CAPACITY)).astype(np.float32), dtype=float), wp.array(delassus, dtype=float)]
+    solver = [wp.array(rng.uniform(1.0, 50.0, (envs, DOFS)).astype(np.float32), dtype=float),
+              wp.array(rng.uniform(50.0, 300.0, DOFS).astype(np.float32), dtype=float), H, wp.array(changed, dtype=int)]
+    return arrays, solver, warm
+
+
+def solve(pgs, problem, iterations, device, block_dim=None):
+    arrays, solver, warm = problem
+    impulse = wp.array(warm, dtype=float, device=device)
+    inputs = [wp.clone(a, device=device) for a in arrays] + [iterations, 2 * DOFS, FRICTION]
+    inputs += [wp.clone(solver[0], device=device), wp.clone(solver[1], device=device), solver[2],
+               wp.clone(solver[3], device=device), wp.zeros(warm.shape, dtype=float, device=device)]
+    launch_pgs(pgs, inputs, [impulse], device, block_dim)
+    return impulse.numpy()
+
+
+@pytest.mark.parametrize("block_dim", [1, constraints.PGS_LANES])
+@pytest.mark.parametrize("iterations", [20, 200])
+def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, iterations):
+    """Limit, servo and contact rows in blocks of 3 to 200 rows, warm-started, at the default sweep count and at
+    one where every env stops early: impulses within 1e-5 of each env's largest, the env without a solve
+    left at its warm start; one lane adds as the thread kernel does, so there they are equal."""
+    for seed in range(3):
+        problem = random_problem(np.random.default_rng(seed))
+        thread = solve("thread", problem, iterations, device)
+        block = solve("block", problem, iterations, device, block_dim)
+        warm = problem[2]
+        for env in range(len(MIXES) - 1):
+            assert np.abs(thread[env] - warm[env]).max() > 1e-2  # the solve moved the impulses
+            assert np.abs(block[env] - thread[env]).max() <= 1e-5 * np.abs(thread[env]).max()
+        assert np.array_equal(block[-1], warm[-1]) and np.array_equal(thread[-1], warm[-1])
+        if block_dim == 1 and device == "cpu":
+            assert np.array_equal(block, thread)
+
+
+@pytest.mark.parametrize("cubes", [0, 1])
+def test_block_pgs_steps_the_simulator_as_the_thread_pgs(device, cubes):
+    """Humanoids standing on the ground at half gains (and with a cube thrown at the torso, which reaches it
+    within them): three control steps with pgs "block" (its lanes run on CPU as fibers) give q within 1e-4
+    and qd within 1e-3 of their largest of those of "thread". Not more steps, nor tighter: the cube's impact
+    amplifies the rounding of the lanes' sums to 2e-4 of qd (measured), and a 1e-6 rad/s change of the start
+    moves qd by as much within five (contacts and the solve's early stop amplify float rounding)."""
+    character = load_character("humanoid")
+    envs, rng = 4, np.random.default_rng(0)
+    q = np.tile(character.rest_q(), (envs, 1))
+    q[:, 7:] += rng.uniform(-0.1, 0.1, (envs, character.num_dofs))
+    target = q[:, 7:] + rng.uniform(-0.3, 0.3, (envs, character.num_dofs))
+    gains = [0.5 * np.tile(character.dof_array(name), (envs, 1)) for name in ("stiffness_max", "damping_max")]
+    states = []
+    for pgs in ("thread", "block"):
+        with cpu_block_lanes(constraints.PGS_LANES):  # block_dim 1 on CPU: only the PGS runs as lanes
+            sim = Simulator(character, envs, device, contacts=True, projectiles=cubes, pgs=pgs,
+                            block_dim=1 if device == "cpu" else None)
+        lift_clear_of_ground(sim, q.copy(), -0.005)
+        if cubes:
+            throw_at(sim, link=1, heading=1.0, elevation=0.2, distance=0.6, speed=6.0, size=0.2, mass=3.0)
+        sim.set_targets(target, *gains)
+        sim.clear_deepest()
+        for _ in range(3):
+            sim.step()
+        assert sim.contact_count.numpy().min() > 0
+        assert not cubes or float(sim.deepest_contact_distance("projectile").min(dim=1).values.max()) < sim.contact_margin  # each cube hit
+        states.append([sim.q.cpu().numpy(), sim.qd.cpu().numpy()])
+    for (thread, block), tolerance in zip(zip(*states), (1e-4, 1e-3)):
+        assert np.all(np.isfinite(block))
+        assert np.abs(block - thread).max() <= tolerance * np.abs(thread).max()
+
+
+def test_pgs_variant_is_checked(device):
+    with pytest.raises(ValueError, match="pgs must be one of"):
+        Simulator("humanoid", 1, device, pgs="warp")
