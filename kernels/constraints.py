@@ -43,7 +43,7 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
-from .dynamics import lower_transpose_solve, lu_solve, upper_solve
+from .dynamics import lower_solve, lower_transpose_solve, upper_solve
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
@@ -175,25 +175,6 @@ def add_row(
             x[env, i, column] = x[env, i, column] + scale * row_jacobian[env, r - num_dof_rows, i]
 
 
-@wp.func
-def inverse_mass_solve(
-    env: int,
-    factor: wp.array3d(dtype=float),
-    dof_parent: wp.array(dtype=int),
-    projectile_mass: wp.array2d(dtype=float),
-    projectile_size: wp.array2d(dtype=float),
-    x: wp.array3d(dtype=float),
-    column: int,
-):
-    """x[:, column] ← blockdiag(G, cubes' mass matrices)⁻¹ x[:, column]: the character's columns by the LU of G,
-    the cubes' (which follow its nv) by their inverse masses."""
-    nv = factor.shape[1]
-    lu_solve(factor[env], dof_parent, x[env], column)
-    for i in range(nv, x.shape[1]):
-        cube = (i - nv) // 6
-        x[env, i, column] = x[env, i, column] * projectile_inverse_inertia(projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
-
-
 @wp.kernel
 def gather_rows(
     free_velocity: wp.array3d(dtype=float),
@@ -297,37 +278,28 @@ def delassus_matrix(
 
 
 @wp.kernel
-def constrained_velocity(
-    dof_parent: wp.array(dtype=int),
-    factor: wp.array3d(dtype=float),
-    free_velocity: wp.array2d(dtype=float),
-    limit_side: wp.array2d(dtype=int),
-    row_jacobian: wp.array3d(dtype=float),
+def applied_impulses(
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
-    projectile_mass: wp.array2d(dtype=float),
-    projectile_size: wp.array2d(dtype=float),
-    num_dof_rows: int,
     row_bias: wp.array2d(dtype=float),
     delassus: wp.array2d(dtype=float),
     servo_gain: wp.array2d(dtype=float),
     h: float,
+    num_dof_rows: int,
     rows_changed: wp.array(dtype=int),
-    # output: the (num_envs, columns, 1) view of the velocity
-    velocity: wp.array3d(dtype=float),
+    # output
+    applied_impulse: wp.array2d(dtype=float),
 ):
-    """v⁺ = v_free + G⁻¹ (Jᵀ λ): one solve of the summed impulses, not one per row. A servo row stands in for
-    its servo, which G still holds: its impulse in G is p plus h (g Δ − τ) = h g (J v⁺ − v_ref), the latter
-    from the condensed rows (servo_condensation)."""
-    env = wp.tid()
+    """The impulse each gathered row applies through G, lanes over the rows. A servo row stands in for its
+    servo, which G still holds: its impulse in G is p plus h (g Δ − τ) = h g (J v⁺ − v_ref), the latter from
+    the condensed rows (servo_condensation)."""
+    env, lane = wp.tid()
     if rows_changed[env] == 0:
         return
     n = row_count[env]
     dofs = servo_gain.shape[1]
-    for i in range(velocity.shape[1]):
-        velocity[env, i, 0] = 0.0
-    for a in range(n):
+    for a in range(lane, n, ROW_LANES):
         r = row_index[env, a]
         impulse = row_impulse[env, r]
         if r >= dofs and r < num_dof_rows:
@@ -335,9 +307,51 @@ def constrained_velocity(
             for c in range(n):
                 error += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
             impulse += h * servo_gain[env, r - dofs] * error
-        add_row(env, r, impulse, num_dof_rows, limit_side, row_jacobian, velocity, 0)
-    inverse_mass_solve(env, factor, dof_parent, projectile_mass, projectile_size, velocity, 0)
-    for i in range(velocity.shape[1]):
+        applied_impulse[env, a] = impulse
+
+
+@wp.kernel
+def impulse_response(
+    rows_changed: wp.array(dtype=int),
+    row_count: wp.array(dtype=int),
+    right_response: wp.array3d(dtype=float),
+    applied_impulse: wp.array2d(dtype=float),
+    free_velocity: wp.array2d(dtype=float),
+    nv: int,
+    # output
+    velocity: wp.array2d(dtype=float),
+):
+    """U⁻¹ Jᵀ λ over the character's columns, lanes over the columns, for constrained_velocity to finish; the
+    cubes' columns are final, v_free + M⁻¹ Jᵀ λ."""
+    env, lane = wp.tid()
+    if rows_changed[env] == 0:
+        return
+    n = row_count[env]
+    for i in range(lane, velocity.shape[1], ROW_LANES):
+        value = float(0.0)
+        for a in range(n):
+            value += right_response[env, i, a] * applied_impulse[env, a]
+        if i >= nv:
+            value += free_velocity[env, i]
+        velocity[env, i] = value
+
+
+@wp.kernel
+def constrained_velocity(
+    dof_parent: wp.array(dtype=int),
+    factor: wp.array3d(dtype=float),
+    free_velocity: wp.array2d(dtype=float),
+    rows_changed: wp.array(dtype=int),
+    # in: U⁻¹ Jᵀ λ (impulse_response); out: v⁺, on the (num_envs, columns, 1) view of the velocity
+    velocity: wp.array3d(dtype=float),
+):
+    """v⁺ = v_free + G⁻¹ Jᵀ λ = v_free + L⁻¹ (U⁻¹ Jᵀ λ) over the character's columns: one half-solve of
+    the summed impulses, not one per row."""
+    env = wp.tid()
+    if rows_changed[env] == 0:
+        return
+    lower_solve(factor[env], dof_parent, velocity[env], 0)
+    for i in range(factor.shape[1]):
         velocity[env, i, 0] = velocity[env, i, 0] + free_velocity[env, i]
 
 

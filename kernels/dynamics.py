@@ -427,9 +427,8 @@ def lower_transpose_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtyp
 
 
 @wp.func
-def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
-    """Solve (U L) y = x[:, column] in place with the factor of lu_factor."""
-    upper_solve(lu, dof_parent, x, column)
+def lower_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
+    """x[:, column] ← L⁻¹ x[:, column], lu_solve's second half."""
     for k in range(lu.shape[0]):
         value = x[k, column]
         j = dof_parent[k]
@@ -437,6 +436,13 @@ def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp
             value -= lu[k, j] * x[j, column]
             j = dof_parent[j]
         x[k, column] = value / lu[k, k]
+
+
+@wp.func
+def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
+    """Solve (U L) y = x[:, column] in place with the factor of lu_factor."""
+    upper_solve(lu, dof_parent, x, column)
+    lower_solve(lu, dof_parent, x, column)
 
 
 @wp.kernel

@@ -3,8 +3,8 @@ the order they run (Simulator replays them, on CUDA as one graph per control ste
 
 A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
 the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × ([joint-limit rows] →
-servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → constrained velocity) →
-[servo rows past their limits → the same solve again, for the envs that got some] → applied servo torque →
+servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → applied impulses →
+U⁻¹Jᵀλ → constrained velocity) → [servo rows past their limits → the same solve again, for the envs that got some] → applied servo torque →
 [contact impulses kept as warm starts, external ones added to the momentum target] → semi-implicit Euler
 of the character [and the cubes] → FK → spatial inertias → [momentum projection]. A control step ends
 with link velocities.
@@ -137,8 +137,8 @@ def record_substep(sim) -> list:
 
 def record_solve(sim) -> list:
     """The constraint solve of a substep that has rows (servos or contacts), into sim.velocity: 2 × ([joint-
-    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → constrained
-    velocity), the first pass predicted from the free velocity, the second from the first's; with servos a
+    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → applied
+    impulses → U⁻¹Jᵀλ → constrained velocity), the first pass predicted from the free velocity, the second from the first's; with servos a
     third for the servo rows past their limits (the same solve again, for the envs that got some)."""
     m, s, n, h = sim.model, sim.state, sim.num_envs, sim.timestep
     servos = sim.character.num_dofs > 0
@@ -182,11 +182,14 @@ def record_solve(sim) -> list:
                              sim.pgs_iterations, sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h,
                              sim.rows_changed, sim.gathered_impulse],
                        [sim.row_impulse]),
+            launch(sim, constraints.applied_impulses, (n, constraints.ROW_LANES),
+                   [sim.row_index, sim.row_count, sim.row_impulse, sim.row_bias, sim.delassus, sim.servo_gain, h,
+                   sim.num_dof_rows, sim.rows_changed], [sim.applied_impulse]),
+            launch(sim, constraints.impulse_response, (n, constraints.ROW_LANES),
+                   [sim.rows_changed, sim.row_count, sim.right_response, sim.applied_impulse, sim.free_velocity,
+                   sim.character.nv], [sim.velocity]),
             launch(sim, constraints.constrained_velocity, n,
-                   [m.dof_parent, sim.factor, sim.free_velocity, sim.limit_side, sim.row_jacobian, sim.row_index,
-                   sim.row_count, sim.row_impulse, sim.projectile_mass, sim.projectile_size, sim.num_dof_rows,
-                   sim.row_bias, sim.delassus, sim.servo_gain, h, sim.rows_changed],
-                   [sim._velocity_column]),
+                   [m.dof_parent, sim.factor, sim.free_velocity, sim.rows_changed], [sim._velocity_column]),
         ]
     return launches
 

@@ -176,6 +176,7 @@ class Simulator(Oracle):
         self.row_count = zeros(n, int)
         self.row_bias = zeros((n, rows))
         self.gathered_impulse = zeros((n, rows))  # PGS works on the gathered rows' impulses
+        self.applied_impulse = zeros((n, rows))  # ... and what each applies through G (constraints.applied_impulses)
         self.right_response = zeros((n, columns, rows))  # column a: U⁻¹ J_aᵀ of gathered row a (constraints.py)
         self.left_response = zeros((n, columns, rows))  # ... and the nonzeros of L⁻ᵀ J_aᵀ, at left_support
         self.left_support = zeros((n, columns, rows), int)
