@@ -177,20 +177,14 @@ def add_row(
 
 @wp.kernel
 def gather_rows(
-    free_velocity: wp.array3d(dtype=float),
-    limit_side: wp.array2d(dtype=int),
-    row_jacobian: wp.array3d(dtype=float),
     row_active: wp.array2d(dtype=int),
-    row_reference_velocity: wp.array2d(dtype=float),
-    num_dof_rows: int,
     rows_changed: wp.array(dtype=int),
     # outputs, over the active rows only, in the order gathered
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
-    row_bias: wp.array2d(dtype=float),
 ):
-    """Gathers the active rows (row_index[:row_count]) and their biases J v_free − v_ref. Envs whose rows
-    did not change since their last solve keep it (as in the kernels that follow)."""
+    """Gathers the active rows (row_index[:row_count]). Envs whose rows did not change since their last
+    solve keep it (as in the kernels that follow)."""
     env = wp.tid()
     if rows_changed[env] == 0:
         return
@@ -198,7 +192,6 @@ def gather_rows(
     for r in range(row_active.shape[1]):
         if row_active[env, r] != 0:
             row_index[env, n] = r
-            row_bias[env, n] = row_times(env, r, num_dof_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
             n += 1
     row_count[env] = n
 
@@ -215,13 +208,16 @@ def constraint_response(
     rows_changed: wp.array(dtype=int),
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
+    free_velocity: wp.array3d(dtype=float),
+    row_reference_velocity: wp.array2d(dtype=float),
     # outputs, column c for gathered row c
+    row_bias: wp.array2d(dtype=float),
     right_response: wp.array3d(dtype=float),
     left_response: wp.array3d(dtype=float),
     left_support: wp.array3d(dtype=int),
     left_count: wp.array2d(dtype=int),
 ):
-    """The two halves of gathered row c's response: U⁻¹ J_cᵀ (the cubes' columns times their inverse masses)
+    """Gathered row c's bias J_c v_free − v_ref and the two halves of its response: U⁻¹ J_cᵀ (the cubes' columns times their inverse masses)
     dense in right_response[env, :, c], and L⁻ᵀ J_cᵀ (the cubes' columns as they are) as its nonzeros, the
     first left_count[env, c] of left_response[env, :, c] at the columns left_support[env, :, c]. One thread
     per (env, lane), a lane taking every ROW_LANES-th row, so that an env's rows are solved side by side."""
@@ -234,6 +230,7 @@ def constraint_response(
             right_response[env, i, c] = 0.0
             left_response[env, i, c] = 0.0
         r = row_index[env, c]
+        row_bias[env, c] = row_times(env, r, num_dof_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
         add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, right_response, c)
         add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, left_response, c)
         upper_solve(factor[env], dof_parent, right_response[env], c)

@@ -160,14 +160,12 @@ def record_solve(sim) -> list:
                                    [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
                                    sim.rows_changed]))
         launches += [
-            launch(sim, constraints.gather_rows, n,
-                   [sim._free_velocity_column, sim.limit_side, sim.row_jacobian, sim.row_active,
-                   sim.row_reference_velocity, sim.num_dof_rows, sim.rows_changed],
-                   [sim.row_index, sim.row_count, sim.row_bias]),
+            launch(sim, constraints.gather_rows, n, [sim.row_active, sim.rows_changed], [sim.row_index, sim.row_count]),
             launch(sim, constraints.constraint_response, (n, constraints.ROW_LANES),
                    [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
-                   sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count],
-                   [sim.right_response, sim.left_response, sim.left_support, sim.left_count]),
+                   sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count,
+                   sim._free_velocity_column, sim.row_reference_velocity],
+                   [sim.row_bias, sim.right_response, sim.left_response, sim.left_support, sim.left_count]),
             launch(sim, constraints.delassus_matrix, (n, constraints.ROW_LANES),
                    [sim.rows_changed, sim.row_count, sim.right_response, sim.left_response, sim.left_support,
                    sim.left_count], [sim.delassus]),
