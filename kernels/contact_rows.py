@@ -184,23 +184,28 @@ def contact_rows(
     row_reference_velocity: wp.array2d(dtype=float),
     row_impedance: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
+    contact_overflow: wp.array(dtype=int),
 ):
     """Compact into rows, up to the row capacity, the slots that penetrate, are within `margin`, or would
     come within it during this step at their free velocity (a fast hand or cube crosses the margin in one
     step; candidates are the slots within `reach`). A slot that stays in contact keeps its last impulses
-    as the warm start."""
+    as the warm start. Candidates met with the rows full are dropped, speculative ones first, and added to
+    contact_overflow (a running count per env, cleared by its reader)."""
     env = wp.tid()
     capacity = contact_slot.shape[1]
     nv = qd.shape[1]
     b = 2.0 / (impedance * time_constant)
     k = 1.0 / (impedance * impedance * time_constant * time_constant * damping_ratio * damping_ratio)
     count = int(0)
+    dropped = int(0)
     # Penetrating slots first, then the speculative ones, so that a full row budget drops the latter.
     for phase in range(2):
         for slot in range(body_a.shape[0]):
             distance = slot_distance[env, slot]
             wanted = (phase == 0 and distance < 0.0) or (phase == 1 and distance >= 0.0 and distance < reach)
-            if wanted and count < capacity:
+            if wanted and count >= capacity:
+                dropped += 1
+            elif wanted:
                 first = num_dof_rows + 3 * count
                 jacobian_row = 3 * count  # row_jacobian holds the contact rows only
                 normal = slot_normal[env, slot]
@@ -246,6 +251,8 @@ def contact_rows(
             row_impulse[env, num_dof_rows + 3 * c + r] = 0.0
         contact_slot[env, c] = -1
     contact_count[env] = count
+    if dropped > 0:
+        contact_overflow[env] = contact_overflow[env] + dropped
 
 
 @wp.kernel

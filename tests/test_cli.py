@@ -83,6 +83,7 @@ def test_stress_reports_finite_envs_within_joint_limits(character, physics_hz):
     assert 0.0 < report["worst_torque_ratio"] <= 1.01  # servo torques within their limits
     assert 0.0 <= report["worst_penetration_m"] <= 0.02  # the stress bar
     assert report["worst_projectile_penetration_m"] > 0.0  # the cubes reached the character or the ground
+    assert report["contact_overflow"] == 0  # no contact went without a row
 
 
 def test_output_files_take_the_process_umask(tmp_path):

@@ -302,6 +302,23 @@ def test_deepest_distance_holds_the_least_of_every_substep_until_cleared(device)
     assert float(sim.deepest_contact_distance("ground").min()) > least
 
 
+def test_contacts_beyond_the_row_capacity_are_counted_as_overflow(device):
+    """A box resting on the plane touches it at its four bottom corners: with room for two contacts every
+    substep drops at least two candidates and counts them; with the default room none is dropped."""
+    character = load_character(BOX)
+    counts = []
+    for max_contacts in (2, None):
+        sim = Simulator(character, 1, device, contacts=True, max_contacts=max_contacts)
+        q = character.rest_q()[None].copy()
+        q[0, 2] = 0.02
+        sim.set_state(q, np.zeros((1, character.nv)))
+        sim.step()
+        assert int(sim.contact_count.numpy()[0]) == (2 if max_contacts else 4)
+        counts.append(int(sim.contact_overflow.numpy()[0]))
+    assert counts[0] >= 2 * sim.substeps
+    assert counts[1] == 0
+
+
 def test_deepest_distance_keeps_a_nan(device):
     """A slot whose distance went NaN must show in the tracker (a minimum that skips NaN would hide it)."""
     deepest = wp.array(np.array([[0.5, 0.5, -0.1]], np.float32), dtype=float, device=device)

@@ -229,7 +229,7 @@ def record_contacts(sim) -> list:
                   sim.contact_margin, reach, sim.timestep, sim.contact_time_constant,
                   CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_dof_rows, sim.slot_impulse],
                   [sim.contact_slot, sim.contact_count, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
-                  sim.row_impedance, sim.row_impulse])
+                  sim.row_impedance, sim.row_impulse, sim.contact_overflow])
     # Every substep's distances enter the running minimum: a control step's last pose alone misses most.
     deepest = launch(sim, contact_kernels.track_deepest, sim.slot_distance.shape, [sim.slot_distance], [sim.slot_deepest])
     return record_collision(sim) + [deepest, rows]

@@ -203,6 +203,7 @@ class Simulator(Oracle):
         self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3), zeros((n, slots), wp.vec3)
         self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3), zeros((n, slots))
         self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
+        self.contact_overflow = zeros(n, int)  # contact candidates dropped with the rows full, summed over substeps
         self.slot_impulse = zeros((n, slots), wp.vec3)
         self.slot_deepest = wp.full((n, slots), contact_kernels.FAR, dtype=float, device=self.device)
         flat = terrain or Terrain(TerrainConfig(kind="flat", size_m=1.0, cell_m=0.5), n, self.device)
