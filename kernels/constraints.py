@@ -70,12 +70,15 @@ def joint_limit_rows(
     row_reference_velocity: wp.array2d(dtype=float),
     row_impedance: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
+    rows_added: wp.array(dtype=int),
 ):
     """Rows for the joints whose `velocity` (the predicted end-of-step one) takes them to or past a limit.
     A first pass (refine = 0) predicts with the free velocity; a second one (refine = 1) with the velocity
     after the first solve, keeping the rows already active: the impulses of coupled rows can carry a
-    joint that was not heading for a limit across it."""
+    joint that was not heading for a limit across it. rows_added says whether the pass added any (always
+    in the first): where none, the second solve reuses the first's rows and Delassus matrix."""
     env = wp.tid()
+    added = int(0)
     b = 2.0 / (impedance * time_constant)
     k = 1.0 / (impedance * impedance * time_constant * time_constant * damping_ratio * damping_ratio)
     for i in range(dof_lower.shape[0]):
@@ -103,6 +106,9 @@ def joint_limit_rows(
         row_active[env, i] = wp.where(side != 0, 1, 0)
         row_reference_velocity[env, i] = reference
         row_impedance[env, i] = impedance
+        if side != 0:
+            added += 1
+    rows_added[env] = wp.where(refine == 0 or added > 0, 1, 0)
 
 
 @wp.kernel
@@ -178,15 +184,15 @@ def add_row(
 @wp.kernel
 def gather_rows(
     row_active: wp.array2d(dtype=int),
-    rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
     # outputs, over the active rows only, in the order gathered
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
 ):
-    """Gathers the active rows (row_index[:row_count]). Envs whose rows did not change since their last
-    solve keep it (as in the kernels that follow)."""
+    """Gathers the active rows (row_index[:row_count]). Envs whose rows were not added to since their last
+    gathering keep it, as do the response and Delassus kernels that follow."""
     env = wp.tid()
-    if rows_changed[env] == 0:
+    if rows_added[env] == 0:
         return
     n = int(0)
     for r in range(row_active.shape[1]):
@@ -205,7 +211,7 @@ def constraint_response(
     projectile_mass: wp.array2d(dtype=float),
     projectile_size: wp.array2d(dtype=float),
     num_dof_rows: int,
-    rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     free_velocity: wp.array3d(dtype=float),
@@ -222,7 +228,7 @@ def constraint_response(
     first left_count[env, c] of left_response[env, :, c] at the columns left_support[env, :, c]. One thread
     per (env, lane), a lane taking every ROW_LANES-th row, so that an env's rows are solved side by side."""
     env, lane = wp.tid()
-    if rows_changed[env] == 0:
+    if rows_added[env] == 0:
         return
     nv = factor.shape[1]
     for c in range(lane, row_count[env], ROW_LANES):
@@ -251,7 +257,7 @@ def constraint_response(
 
 @wp.kernel
 def delassus_matrix(
-    rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
     row_count: wp.array(dtype=int),
     right_response: wp.array3d(dtype=float),
     left_response: wp.array3d(dtype=float),
@@ -263,7 +269,7 @@ def delassus_matrix(
     """A = J G⁻¹ Jᵀ of the gathered rows, packed n × n (A[a, c] at a·n + c): A[a, c] = (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ)
     over the nonzeros of the former (constraint_response); lanes over the columns c as there."""
     env, lane = wp.tid()
-    if rows_changed[env] == 0:
+    if rows_added[env] == 0:
         return
     n = row_count[env]
     for c in range(lane, n, ROW_LANES):

@@ -70,6 +70,7 @@ def servo_rows(
     qd: wp.array2d(dtype=float),
     velocity: wp.array2d(dtype=float),
     refine: int,
+    after_limit_rows: int,
     servo_torque: wp.array2d(dtype=float),
     servo_gain: wp.array2d(dtype=float),
     dof_torque_limit: wp.array(dtype=float),
@@ -88,6 +89,7 @@ def servo_rows(
     row_impedance: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
     rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
 ):
     """Rows for the servos whose torque τ − g (v − qd) at `velocity` (the predicted end-of-step one) comes
     within SERVO_BAND of the limit; as for the limit rows, later passes (refine = 1, 2) keep the rows of
@@ -123,6 +125,10 @@ def servo_rows(
                 row_active[env, r] = 0
                 row_impulse[env, r] = 0.0
     rows_changed[env] = wp.where(refine < 2 or added > 0, 1, 0)
+    # The second pass rebuilds the Delassus matrix only if it or joint_limit_rows (run before it when
+    # after_limit_rows) added rows; without, it sweeps the first's matrix again.
+    earlier = refine == 1 and after_limit_rows != 0 and rows_added[env] != 0
+    rows_added[env] = wp.where(refine == 0 or added > 0 or earlier, 1, 0)
     if added == 0:
         return  # the rows kept were checked when they came
     for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
@@ -151,7 +157,7 @@ def servo_condensation(
     servo_gain: wp.array2d(dtype=float),
     h: float,
     num_dof_rows: int,
-    rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
     # scratch
     schur: wp.array2d(dtype=float),
     servo_columns: wp.array2d(dtype=float),
@@ -164,7 +170,7 @@ def servo_condensation(
     rows: one block), K factored by LU without pivoting (its leading blocks are those of steps with fewer
     servos out of G, well posed as servo_rows checked)."""
     env = wp.tid()
-    if rows_changed[env] == 0:
+    if rows_added[env] == 0:
         return
     n = row_count[env]
     dofs = servo_gain.shape[1]

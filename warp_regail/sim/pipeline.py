@@ -137,9 +137,11 @@ def record_substep(sim) -> list:
 
 def record_solve(sim) -> list:
     """The constraint solve of a substep that has rows (servos or contacts), into sim.velocity: 2 × ([joint-
-    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → applied
-    impulses → U⁻¹Jᵀλ → constrained velocity), the first pass predicted from the free velocity, the second from the first's; with servos a
-    third for the servo rows past their limits (the same solve again, for the envs that got some)."""
+    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS →
+    applied impulses → U⁻¹Jᵀλ → constrained velocity), the first pass predicted from the free velocity, the
+    second from the first's (its Delassus matrix rebuilt only where it added rows, else the first's swept
+    again); with servos a third for the servo rows past their limits (the same solve again, for the envs
+    that got some)."""
     m, s, n, h = sim.model, sim.state, sim.num_envs, sim.timestep
     servos = sim.character.num_dofs > 0
     limits = sim.joint_limits and servos
@@ -151,28 +153,28 @@ def record_solve(sim) -> list:
                                    [s.q, s.qd, predicted, refine, m.dof_lower, m.dof_upper, h, sim.limit_time_constant,
                                    LIMIT_DAMPING_RATIO, LIMIT_IMPEDANCE],
                                    [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
-                                   sim.row_impulse]))
+                                   sim.row_impulse, sim.rows_added]))
         if servos:
             launches.append(launch(sim, servo_limits.servo_rows, n,
-                                   [s.qd, predicted, refine, sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
+                                   [s.qd, predicted, refine, int(limits), sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
                                    m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
                                    sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
                                    [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
-                                   sim.rows_changed]))
+                                   sim.rows_changed, sim.rows_added]))
         launches += [
-            launch(sim, constraints.gather_rows, n, [sim.row_active, sim.rows_changed], [sim.row_index, sim.row_count]),
+            launch(sim, constraints.gather_rows, n, [sim.row_active, sim.rows_added], [sim.row_index, sim.row_count]),
             launch(sim, constraints.constraint_response, (n, constraints.ROW_LANES),
                    [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
-                   sim.projectile_size, sim.num_dof_rows, sim.rows_changed, sim.row_index, sim.row_count,
+                   sim.projectile_size, sim.num_dof_rows, sim.rows_added, sim.row_index, sim.row_count,
                    sim._free_velocity_column, sim.row_reference_velocity],
                    [sim.row_bias, sim.right_response, sim.left_response, sim.left_support, sim.left_count]),
             launch(sim, constraints.delassus_matrix, (n, constraints.ROW_LANES),
-                   [sim.rows_changed, sim.row_count, sim.right_response, sim.left_response, sim.left_support,
+                   [sim.rows_added, sim.row_count, sim.right_response, sim.left_response, sim.left_support,
                    sim.left_count], [sim.delassus]),
         ]
         if servos:
             launches.append(launch(sim, servo_limits.servo_condensation, n,
-                                   [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_changed,
+                                   [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_added,
                                    sim.servo_schur, sim.servo_columns, sim.servo_solve],
                                    [sim.row_bias, sim.delassus]))
         launches += [

@@ -187,6 +187,7 @@ class Simulator(Oracle):
         self.servo_solve = zeros((n, dofs))
         self.servo_unloaded = zeros((n, nv, nv))  # the symmetric part of G without the servos of the rows, eliminated
         self.rows_changed = wp.ones(n, dtype=int, device=self.device)  # the envs whose solve runs (servo_rows' last pass)
+        self.rows_added = wp.ones(n, dtype=int, device=self.device)  # ... and whose rows are gathered and A built anew
         self.target_momentum = zeros(n, wp.spatial_vector)
         self.projectile_transform_array = wp.array(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, k, 1)).astype(np.float32),
                                                    dtype=wp.transform, device=self.device)
