@@ -5,7 +5,8 @@
 # which also fills the kernel cache. Then it trains for SECONDS (SIGINT: the iteration ends, the checkpoint
 # is written), resuming gpu_runs/walk where it exists, and returns the run's checkpoint parts (each under
 # 16 MB), config.yaml and metrics.jsonl under $OUT/walk: copy them to gpu_runs/walk for the next call.
-# DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial.
+# DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
+# PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower.
 set -uo pipefail
 seconds=${1:?usage: gpu_segment.sh SECONDS [PROFILE]}
 profile=${2:-0}
@@ -13,6 +14,7 @@ out=${OUT:-/tmp/out}
 run=gpu_runs/walk
 device=${DEVICE:-cuda}
 envs=${ENVS:-4096}
+pgs=${PGS:-auto}
 mkdir -p "$out/walk"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null | tee "$out/gpu.txt"
@@ -29,7 +31,7 @@ if [ -f "$run/checkpoint.pt" ]; then
   chmod -R u+w "$run"  # files that came back through the device tool are read-only
   start=(--resume "$run")
 else
-  start=(--envs "$envs" --run-dir "$run")
+  start=(--envs "$envs" --run-dir "$run" "env.pgs=$pgs")
 fi
 timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > "$out/train.log" 2>&1
 cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"

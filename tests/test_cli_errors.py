@@ -39,6 +39,7 @@ CASES = [
     ("train ppo.learning_rate", 1, "config override 'ppo.learning_rate' is not key=value"),
     ("train env.num_envs=0", 1, "config env.num_envs must be at least 1, got 0"),
     ("train env.physics_hz=20", 1, "env.physics_hz=20.0 is below env.control_hz=30.0: a control step needs at least one physics substep"),
+    ("train env.pgs=warp", 1, "env.pgs='warp' is not one of 'auto', 'thread', 'block'"),
     ("train train.max_samples=-5", 1, "config train.max_samples must be at least 1, got -5"),
     ("eval --run-dir RUN --envs 0", 2, "argument --envs: must be at least 1, got 0"),
     ("eval --run-dir RUN --seconds -1", 2, "argument --seconds: must be positive, got -1"),

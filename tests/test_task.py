@@ -92,3 +92,10 @@ def test_curriculum_widens_speed_and_turn_from_the_clip_to_the_full_range():
     schedule.samples = 10 ** 6
     speed, turn = draw()
     assert speed.min() < 0.1 and speed.max() > 1.9 and turn.max() > 170
+
+
+def test_env_pgs_picks_the_simulators_solver_kernel(device):
+    """env.pgs reaches the training env's simulator; "auto" is the device's default (block on CUDA)."""
+    for setting, expected in (("thread", "thread"), ("block", "block"), ("auto", "block" if device != "cpu" else "thread")):
+        config = load_config(GAZE, [f"device={device}", f"env.pgs={setting}"])
+        assert make_env(config, num_envs=1).sim.pgs == expected

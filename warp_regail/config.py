@@ -22,6 +22,7 @@ from .learn.networks import NetworkConfig
 from .learn.normalizer import NormalizerConfig
 from .learn.ppo import PPOConfig
 from .task.goals import GoalRanges
+from .sim.simulator import PGS_VARIANTS
 from .sim.terrain import TerrainConfig
 
 
@@ -33,11 +34,14 @@ class EnvConfig:
     fixed_gains: bool  # ablation (§6.1): PD gains fixed at half of max instead of chosen by the policy
     terrain: TerrainConfig
     physics_hz: float = 240.0  # physics substeps per second: a control step is physics_hz / control_hz of them
+    pgs: str = "auto"  # the PGS kernel, Simulator(pgs=...): "thread", "block", or "auto" (block on CUDA, thread on CPU)
 
     def __post_init__(self):
         if self.physics_hz < self.control_hz:
             raise ValueError(f"env.physics_hz={self.physics_hz} is below env.control_hz={self.control_hz}: "
                              "a control step needs at least one physics substep")
+        if self.pgs not in ("auto",) + PGS_VARIANTS:
+            raise ValueError(f"env.pgs={self.pgs!r} is not one of 'auto', " + ", ".join(map(repr, PGS_VARIANTS)))
 
 
 @dataclass
