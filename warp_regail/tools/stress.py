@@ -58,7 +58,7 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
     kp_max, kd_max = character.dof_array("stiffness_max"), character.dof_array("damping_max")
     shape = (envs, character.num_dofs)
     deepest = {kind: 0.0 for kind in sim.slots.ranges}
-    nonfinite, worst_limit, worst_torque, throws, overflow = 0, 0.0, 0.0, 0, 0
+    nonfinite, worst_limit, worst_torque, throws = 0, 0.0, 0.0, 0
     torque_limit = torch.tensor(character.dof_array("torque_limit"), dtype=torch.float32, device=sim.q.device)
     if wp.get_device(sim.device).is_cuda:  # torch on Warp's stream: reads and resets are ordered with the kernels
         torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(sim.device)))
@@ -81,8 +81,6 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
             sim.projectile_active[bad] = 0
             sim.reset_envs(bad.to(torch.int32))
         good = (~bad).cpu().numpy()
-        overflow += int(sim.contact_overflow.numpy().sum())
-        sim.contact_overflow.zero_()
         distances = sim.slot_deepest.numpy()[good]  # every substep's deepest, one host copy per step, split by slot kind
         sim.clear_deepest()
         for kind, slots in sim.slots.ranges.items():
@@ -98,4 +96,5 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
             "worst_penetration_m": max(max(deepest.values()), 0.0),
             **{f"worst_{kind}_penetration_m": max(value, 0.0) for kind, value in deepest.items()},
             "worst_limit_violation_rad": max(worst_limit, 0.0), "worst_torque_ratio": worst_torque,
-            "contact_capacity": sim.contact_slot.shape[1], "contact_overflow": overflow}
+            "contact_capacity": sim.contact_slot.shape[1],
+            "contact_overflow": int(sim.contact_overflow.numpy().sum())}  # a running count over every substep
