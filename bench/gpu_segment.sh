@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # One GPU call of the walk's training, run as `bash .device/run.sh bash bench/gpu_segment.sh SECONDS [PROFILE]`
 # with carry [".device/run.sh", "gpu_runs/walk"] (the latter once a segment has come back). PROFILE=1 first
-# times the env step and the physics stages at 4096 envs (bench/step_profile.py, bench physics --profile),
-# which also fills the kernel cache. Then it trains for SECONDS (SIGINT: the iteration ends, the checkpoint
-# is written), resuming gpu_runs/walk where it exists, and returns the run's checkpoint parts (each under
+# times the physics with each PGS kernel at 4096 and 16384 envs (a new run with PGS=auto takes the faster;
+# this also fills the kernel cache), then the env step at 4096 envs (bench/step_profile.py). Then it trains
+# for SECONDS (SIGINT: the iteration ends, the checkpoint is written), resuming gpu_runs/walk where it exists, and returns the run's checkpoint parts (each under
 # 16 MB), config.yaml and metrics.jsonl under $OUT/walk: copy them to gpu_runs/walk for the next call.
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower.
@@ -20,11 +20,21 @@ export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null | tee "$out/gpu.txt"
 
 if [ "$profile" = 1 ]; then
-  timeout 240 python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
+  for kernel in block thread; do  # the first also compiles the physics kernels
+    timeout 150 python3 train.py bench physics --device cuda --envs 4096 16384 --contacts --seconds 1 --pgs "$kernel" \
+      --json | grep '^{' >> "$out/pgs.txt"
+  done
+  fastest=$(python3 - "$out/pgs.txt" <<'PY'
+import json, sys
+runs = [run for line in open(sys.argv[1]) for run in json.loads(line)["runs"].values()]
+for run in runs:
+    print(run["pgs"], run["envs"], round(run["env_substeps_per_s"]), "substeps/s", file=sys.stderr)
+print(max((run for run in runs if run["envs"] == 4096), key=lambda run: run["env_substeps_per_s"])["pgs"])
+PY
+  )
+  [ "$pgs" = auto ] && [ -n "$fastest" ] && pgs=$fastest && echo "PGS for a new run: $pgs (faster at 4096 envs)"
+  timeout 120 python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
   grep -A6 "ms per control step" "$out/step_profile.txt"
-  timeout 120 python3 train.py bench physics --device cuda --envs 4096 16384 --contacts --profile --seconds 1 --json \
-    > "$out/physics_profile.txt" 2>&1
-  grep -v '^Module\|^{' "$out/physics_profile.txt" | tail -n 70
 fi
 
 if [ -f "$run/checkpoint.pt" ]; then
