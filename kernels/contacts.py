@@ -198,19 +198,37 @@ def pair_contacts(
     shape_transform: wp.array(dtype=wp.transform),
     shape_size: wp.array(dtype=wp.vec3),
     first_slot: int,
+    cutoff: float,
     # outputs (num_envs, num_slots), pair p in slot first_slot + p
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
     contact_normal: wp.array2d(dtype=wp.vec3),
     contact_distance: wp.array2d(dtype=float),
 ):
+    """A self pair's closest points and signed distance. Pairs whose bounding spheres are more than `cutoff`
+    apart (most pairs, most of the time) get that gap instead, a lower bound of their distance, with the
+    spheres' centres as points: the contact rows only look at slots nearer than their reach."""
     env, pair = wp.tid()
     frame_a = link_transform[env, pair_link_a[pair]]
     frame_b = wp.transform_multiply(link_transform[env, pair_link_b[pair]], shape_transform[pair])
-    point_a, point_b, normal, distance = segment_shape_contact(
-        wp.transform_point(frame_a, segment_start[pair]), wp.transform_point(frame_a, segment_end[pair]), segment_radius[pair],
-        frame_b, shape_kind[pair], shape_size[pair])
+    p0 = wp.transform_point(frame_a, segment_start[pair])
+    p1 = wp.transform_point(frame_a, segment_end[pair])
+    kind = shape_kind[pair]
+    size = shape_size[pair]
+    centre_a = 0.5 * (p0 + p1)
+    centre_b = wp.transform_get_translation(frame_b)
+    bound_b = wp.where(kind == SHAPE_BOX, wp.length(size), size[0] + size[1])  # half extents; radius + half length
+    offset = centre_a - centre_b
+    separation = wp.length(offset)
+    gap = separation - 0.5 * wp.length(p1 - p0) - segment_radius[pair] - bound_b
     slot = first_slot + pair
+    if gap > cutoff:
+        contact_point_a[env, slot] = centre_a
+        contact_point_b[env, slot] = centre_b
+        contact_normal[env, slot] = offset / separation
+        contact_distance[env, slot] = gap
+        return
+    point_a, point_b, normal, distance = segment_shape_contact(p0, p1, segment_radius[pair], frame_b, kind, size)
     contact_point_a[env, slot] = point_a
     contact_point_b[env, slot] = point_b
     contact_normal[env, slot] = normal

@@ -10,6 +10,8 @@ from warp_regail.sim.contacts import ContactSlots
 from warp_regail.kernels import contacts as kernels
 from warp_regail.sim.terrain import Terrain, TerrainConfig
 
+EXACT = 1.0e9  # a pair_contacts cutoff beyond every test's distances: closest points for every pair
+
 
 def random_rotation(rng):
     q = rng.normal(size=4)
@@ -21,7 +23,7 @@ def random_rotation(rng):
     return np.array([x, y, z, w]), matrix
 
 
-def run_pair(device, start, end, radius, kind, position, rotation_xyzw, size):
+def run_pair(device, start, end, radius, kind, position, rotation_xyzw, size, cutoff=EXACT):
     """One segment (world frame: link a at the identity) against one shape (link b at the identity)."""
     n = len(start)
     identity = wp.array(np.tile([0, 0, 0, 0, 0, 0, 1.0], (n, 2, 1)).astype(np.float32), dtype=wp.transform, device=device)
@@ -32,7 +34,7 @@ def run_pair(device, start, end, radius, kind, position, rotation_xyzw, size):
     wp.launch(kernels.pair_contacts, dim=(n, n),
               inputs=[identity, ints(np.zeros(n)), ints(np.ones(n)), vec(start), vec(end),
                       wp.array(np.asarray(radius, dtype=np.float32), dtype=float, device=device), ints(kind),
-                      transform, vec(size), 0], outputs=outputs, device=device)
+                      transform, vec(size), 0, cutoff], outputs=outputs, device=device)
     # Env e, pair p: every env holds the same link frames; read the diagonal env == pair.
     return [o.numpy()[np.arange(n), np.arange(n)].astype(np.float64) for o in outputs]
 
@@ -56,6 +58,31 @@ def test_segment_against_capsule_matches_brute_force(device):
         assert abs(distance[i] - brute) < 2e-3
         # The reported points realise the distance along the normal.
         assert abs(np.dot(point_a[i] - point_b[i], normal[i]) - distance[i]) < 1e-5
+
+
+def test_far_pairs_report_a_lower_bound_and_near_pairs_are_unchanged(device):
+    """With a cutoff, a pair nearer than it gets the exact closest points; a farther one a distance above
+    the cutoff and at most its exact distance (the bounding-sphere gap), for capsules, spheres and boxes."""
+    rng = np.random.default_rng(2)
+    n = 96
+    start, end = rng.uniform(-0.15, 0.15, (n, 3)), rng.uniform(-0.15, 0.15, (n, 3))
+    kind = np.arange(n) % 3  # sphere, capsule, box
+    size = np.stack([rng.uniform(0.02, 0.08, n), rng.uniform(0.0, 0.1, n), rng.uniform(0.02, 0.08, n)], 1)
+    size[kind == 0, 1] = 0.0  # a sphere: a capsule of zero length
+    size[kind != 2, 2] = 0.0
+    position = rng.uniform(-0.2, 0.2, (n, 3))
+    rotations = np.array([random_rotation(rng)[0] for _ in range(n)])
+    radius = rng.uniform(0.0, 0.05, n)
+    cutoff = 0.03
+    exact = run_pair(device, start, end, radius, kind, position, rotations, size)
+    bounded = run_pair(device, start, end, radius, kind, position, rotations, size, cutoff)
+    near = exact[3] <= cutoff
+    assert 5 <= near.sum() <= n - 5  # both cases occur
+    for e, b in zip(exact, bounded):
+        np.testing.assert_array_equal(b[near], e[near])
+    far = ~near
+    assert np.all(bounded[3][far] > cutoff)
+    assert np.all(bounded[3][far] <= exact[3][far] + 1e-6)
 
 
 def test_segment_against_box_matches_brute_force_inside_and_out(device):

@@ -167,7 +167,7 @@ def leg_overlap(character, sim):
     outputs.append(wp.zeros((1, slots.num_pairs), dtype=float, device=sim.device))
     wp.launch(kernels.pair_contacts, dim=(1, slots.num_pairs),
               inputs=[sim.state.link_transform, slots.pair_link_a, slots.pair_link_b, slots.segment_start, slots.segment_end,
-                      slots.segment_radius, slots.shape_kind, slots.shape_transform, slots.shape_size, 0],
+                      slots.segment_radius, slots.shape_kind, slots.shape_transform, slots.shape_size, 0, 1.0e9],
               outputs=outputs, device=sim.device)
     legs = {character.link_index(n) for n in ("right_thigh", "right_shin", "right_foot", "left_thigh", "left_shin", "left_foot")}
     a, b = slots.pair_link_a.numpy(), slots.pair_link_b.numpy()

@@ -194,6 +194,11 @@ def record_solve(sim) -> list:
     return launches
 
 
+def contact_reach(sim) -> float:
+    """The distance within which a slot can become a contact row this substep (contact_rows' candidates)."""
+    return sim.contact_margin + SPECULATIVE_SPEED * sim.timestep
+
+
 def record_collision(sim) -> list:
     """Collision slots at the current poses."""
     s, n, sl = sim.state, sim.num_envs, sim.slots
@@ -205,7 +210,8 @@ def record_collision(sim) -> list:
     if sl.num_pairs:
         launches.append(launch(sim, contact_kernels.pair_contacts, (n, sl.num_pairs),
                                [s.link_transform, sl.pair_link_a, sl.pair_link_b, sl.segment_start, sl.segment_end,
-                               sl.segment_radius, sl.shape_kind, sl.shape_transform, sl.shape_size, sl.ranges["self"].start],
+                               sl.segment_radius, sl.shape_kind, sl.shape_transform, sl.shape_size, sl.ranges["self"].start,
+                               contact_reach(sim)],
                                slot_outputs))
     if sim.num_projectiles:
         launches.append(launch(sim, contact_kernels.projectile_contacts, (n, sim.num_projectiles, sl.projectile_entries),
@@ -222,13 +228,12 @@ def record_collision(sim) -> list:
 def record_contacts(sim) -> list:
     """Collision slots at the current poses, then the contact rows of the slots within reach."""
     m, s, n, sl = sim.model, sim.state, sim.num_envs, sim.slots
-    reach = sim.contact_margin + SPECULATIVE_SPEED * sim.timestep
     rows = launch(sim, contact_rows.contact_rows, n,
                   [s.qd, sim.projectile_velocity_array, sim.free_velocity, sl.body_a, sl.body_b, sim.slot_point_a,
                   sim.slot_point_b, sim.slot_normal, sim.slot_distance, m.link_parent, m.link_dof_start,
                   m.link_dof_count, s.link_transform, s.dof_anchor_world, s.dof_axis_world,
                   sim.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, sim.gravity,
-                  sim.contact_margin, reach, sim.timestep, sim.contact_time_constant,
+                  sim.contact_margin, contact_reach(sim), sim.timestep, sim.contact_time_constant,
                   CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_dof_rows, sim.slot_impulse],
                   [sim.contact_slot, sim.contact_count, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
                   sim.row_impedance, sim.row_impulse, sim.contact_overflow])

@@ -363,7 +363,8 @@ class Simulator(Oracle):
 
     def contact_distance(self, kind: str = "ground") -> torch.Tensor:
         """(num_envs, slots) signed distances (m, negative = penetration) of one kind of collision slot
-        ("ground", "self" or "projectile") at the poses the last substep started from."""
+        ("ground", "self" or "projectile") at the poses the last substep started from. A self pair beyond the
+        contact rows' reach may report less than its distance, never less than that reach (kernels/contacts.py)."""
         self._check_kind(kind)
         return self._view("slot_distance", self.slot_distance)[:, self.slots.ranges[kind]]
 
