@@ -3,8 +3,9 @@
 # with carry [".device/run.sh", "gpu_runs/walk"] (the latter once a segment has come back). PROFILE=1 first
 # times the physics with each PGS kernel at 4096 and 16384 envs (a new run with PGS=auto takes the faster;
 # this also fills the kernel cache), then the env step at 4096 envs (bench/step_profile.py). Then it trains
-# for SECONDS (SIGINT: the iteration ends, the checkpoint is written), resuming gpu_runs/walk where it exists, and returns the run's checkpoint parts (each under
-# 16 MB), config.yaml and metrics.jsonl under $OUT/walk: copy them to gpu_runs/walk for the next call.
+# for SECONDS (SIGINT: the iteration ends, the checkpoint is written), resuming gpu_runs/walk where it
+# exists, and returns the run's checkpoint parts (each under 16 MB), config.yaml and metrics.jsonl under
+# $OUT/walk: copy them to gpu_runs/walk for the next call.
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower.
 set -uo pipefail
