@@ -154,7 +154,8 @@ def command_train(args) -> dict:
             print(f"train.py train: stopped by {interrupted}; {last_checkpoint(run_dir)}", file=sys.stderr)
         return None  # rank 0 reported
     distributed.init(config.device)
-    if config.device == "cpu":  # the ranks of this machine share its cores
+    if config.device == "cpu" and "OMP_NUM_THREADS" not in os.environ:  # the ranks of this machine share its cores;
+        # a user's OMP_NUM_THREADS wins: runs side by side each given more threads spin in OpenMP (measured 30x slower)
         torch.set_num_threads(max(1, min(4, (os.cpu_count() or 1) // distributed.local_world_size())))
     runner = Runner(config, run_dir)
     if args.resume:
