@@ -7,7 +7,8 @@
 # exists, and returns the run's checkpoint parts (each under 16 MB), config.yaml and metrics.jsonl under
 # $OUT/walk: copy them to gpu_runs/walk for the next call.
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
-# PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower.
+# PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower; OVERRIDES (default
+# none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15".
 set -uo pipefail
 seconds=${1:?usage: gpu_segment.sh SECONDS [PROFILE]}
 profile=${2:-0}
@@ -16,6 +17,7 @@ run=gpu_runs/walk
 device=${DEVICE:-cuda}
 envs=${ENVS:-4096}
 pgs=${PGS:-auto}
+read -ra overrides <<< "${OVERRIDES:-}"
 mkdir -p "$out/walk"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null | tee "$out/gpu.txt"
@@ -42,7 +44,7 @@ if [ -f "$run/checkpoint.pt" ]; then
   chmod -R u+w "$run"  # files that came back through the device tool are read-only
   start=(--resume "$run")
 else
-  start=(--envs "$envs" --run-dir "$run" "env.pgs=$pgs")
+  start=(--envs "$envs" --run-dir "$run" "env.pgs=$pgs" "${overrides[@]}")
 fi
 timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > "$out/train.log" 2>&1
 cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"
