@@ -230,7 +230,7 @@ def command_eval(args) -> dict:
 def command_plot(args) -> dict:
     from warp_regail.tools.plot import plot
 
-    return plot(args.run_dir, args.out)
+    return plot(args.run_dir, args.out, args.smooth)
 
 
 def command_ship(args) -> dict:

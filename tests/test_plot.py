@@ -39,9 +39,36 @@ def test_plot_draws_the_logged_curves_and_only_those(tmp_path):
     assert a.shape == b.shape and a.shape[0] > 200  # same layout: the files differ only in the fall-rate curve
     assert np.abs(a - b).max() > 0.5 and 0 < (np.abs(a - b).sum(-1) > 0).mean() < 0.1  # that panel's pixels, not the image
     report = reports["falling"]
-    assert report["iterations"] == 10 and report["samples"] == 10240
+    assert report["runs"] == [{"run_dir": str(falling), "iterations": 10, "samples": 10240}]
     # panels for the keys present only: no value loss, explained variance, clip fraction, |Δg| or gains in these files
     assert len(report["panels"]) == 8 and not any("value" in title or "gains" in title for title in report["panels"])
+
+
+def test_plot_compares_runs_on_the_same_axes_and_smooths_trailing(tmp_path):
+    from warp_regail.tools.plot import moving_average
+
+    assert moving_average([1.0, 3.0, 5.0, 7.0], 2) == [1.0, 2.0, 4.0, 6.0]  # no look-ahead: the first is itself
+    falling, standing, copy = tmp_path / "falling", tmp_path / "standing", tmp_path / "copy"
+    write_metrics(falling, [1.0 - 0.1 * i for i in range(10)])
+    standing.mkdir(), copy.mkdir()  # second runs of the same name as the first: the legends read the same
+    write_metrics(standing / "falling", [0.0] * 10)
+    write_metrics(copy / "falling", [1.0 - 0.1 * i for i in range(10)])
+    images = {}
+    for name, runs in (("both", (falling, standing / "falling")), ("same", (falling, copy / "falling"))):
+        result = train("plot", "--run-dir", *map(str, runs), "--out", str(tmp_path / f"{name}.png"), "--smooth", "3", "--json")
+        assert result.returncode == 0, result.stderr
+        report = json.loads(result.stdout.strip().splitlines()[-1])
+        assert [run["run_dir"] for run in report["runs"]] == list(map(str, runs)) and report["smooth"] == 3
+        images[name] = pixels(tmp_path / f"{name}.png")
+    # the second run is drawn in its own colour: where it differs from the first, in the fall-rate panel only
+    difference = (np.abs(images["both"] - images["same"]).sum(-1) > 0).mean()
+    assert images["both"].shape == images["same"].shape and 0 < difference < 0.1
+    result = train("plot", "--run-dir", str(falling), str(tmp_path / "nothing"), "--out", str(tmp_path / "c.png"))
+    assert result.returncode == 1 and "nothing: no metrics.jsonl" in result.stderr
+    result = train("plot", "--run-dir", str(falling), str(falling), "--out", str(tmp_path / "c.png"))
+    assert result.returncode == 1 and "given twice" in result.stderr
+    result = train("plot", "--run-dir", str(falling), "--out", str(tmp_path / "c.png"), "--smooth", "0")
+    assert result.returncode != 0 and "--smooth" in result.stderr and not (tmp_path / "c.png").exists()
 
 
 def test_plot_errors_are_one_line(tmp_path):
@@ -55,4 +82,4 @@ def test_plot_errors_are_one_line(tmp_path):
     assert result.returncode == 1 and "metrics.jsonl:2" in result.stderr and not (tmp_path / "c.png").exists()
     (broken / "metrics.jsonl").write_text('{"samples": 1, "nothing": ' + str(math.pi) + '}\n')
     result = train("plot", "--run-dir", str(broken), "--out", str(tmp_path / "c.png"))
-    assert result.returncode == 1 and "none of the plotted scalars" in result.stderr
+    assert result.returncode == 1 and "any of the plotted scalars" in result.stderr

@@ -177,7 +177,8 @@ def check_eval(args):
 def check_plot(args):
     from .plot import read_metrics
 
-    read_metrics(args.run_dir)
+    for run_dir in args.run_dir:
+        read_metrics(run_dir)
     check_writable_file("--out", args.out)
 
 
@@ -329,8 +330,9 @@ def add_policy_commands(commands, run: dict):
     evaluation.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     evaluation.set_defaults(run=run["eval"], check=check_eval)
 
-    plot = commands.add_parser("plot", help="draw a run's learning curves (metrics.jsonl) against samples")
-    plot.add_argument("--run-dir", required=True)
+    plot = commands.add_parser("plot", help="draw a run's learning curves (metrics.jsonl) against samples, or several runs' on the same axes")
+    plot.add_argument("--run-dir", required=True, nargs="+", help="one run, or several to compare (one colour each)")
+    plot.add_argument("--smooth", type=number(int, minimum=1), default=1, help="draw the trailing mean of this many iterations (default 1: none)")
     plot.add_argument("--out", required=True, help="output image, e.g. curves.png")
     plot.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     plot.set_defaults(run=run["plot"], check=check_plot)

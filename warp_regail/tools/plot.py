@@ -1,5 +1,6 @@
-"""Learning curves of a run: the scalars of `metrics.jsonl` (one JSON object per iteration, written
-by `Runner.log`) against env samples, one panel per quantity, drawn with matplotlib's Agg backend."""
+"""Learning curves of one run or several side by side: the scalars of `metrics.jsonl` (one JSON object
+per iteration, written by `Runner.log`) against env samples, one panel per quantity and one colour per
+run, drawn with matplotlib's Agg backend."""
 
 from __future__ import annotations
 
@@ -50,44 +51,64 @@ def read_metrics(run_dir: str) -> list:
     return rows
 
 
-def plot(run_dir: str, out: str) -> dict:
-    """Write the run's learning curves to `out` (PNG, or any format matplotlib knows by extension)."""
+def moving_average(values: list, window: int) -> list:
+    """The mean of each value and up to window − 1 before it (a trailing window: no look-ahead)."""
+    sums = [0.0]
+    for value in values:
+        sums.append(sums[-1] + value)
+    return [(sums[i + 1] - sums[max(0, i + 1 - window)]) / min(window, i + 1) for i in range(len(values))]
+
+
+def plot(run_dirs: list, out: str, smooth: int = 1) -> dict:
+    """Write the learning curves of `run_dirs` to `out` (PNG, or any format matplotlib knows by extension),
+    each curve the trailing mean of `smooth` iterations."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot
     from matplotlib.backend_bases import FigureCanvasBase
 
-    rows = read_metrics(run_dir)
+    if smooth < 1:
+        raise InputError(f"--smooth {smooth}: must be at least 1 (iterations)")
+    twice = sorted({d for d in run_dirs if run_dirs.count(d) > 1})
+    if twice:
+        raise InputError(f"--run-dir {twice[0]} given twice")
+    runs = {run_dir: read_metrics(run_dir) for run_dir in run_dirs}
+    names = {run_dir: os.path.basename(os.path.normpath(run_dir)) for run_dir in run_dirs}
     directory = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(directory):
         raise InputError(f"{out}: the directory {directory} does not exist")
     formats = FigureCanvasBase.get_supported_filetypes()
     if os.path.splitext(out)[1][1:].lower() not in formats:  # matplotlib would raise, or add .png to a bare name
         raise InputError(f"{out}: must end in an image format matplotlib writes ({', '.join('.' + f for f in sorted(formats))})")
-    panels = [(title, scale, [key for key in keys if any(key in row for row in rows)]) for title, scale, keys in PANELS]
+    logged = lambda key: any(key in row for rows in runs.values() for row in rows)
+    panels = [(title, scale, [key for key in keys if logged(key)]) for title, scale, keys in PANELS]
     panels = [panel for panel in panels if panel[2]]
     if not panels:
-        raise InputError(f"{run_dir}/metrics.jsonl: none of the plotted scalars is there "
+        raise InputError(f"{' '.join(run_dirs)}: no metrics.jsonl has any of the plotted scalars "
                          f"(known: {', '.join(key for _, _, keys in PANELS for key in keys)})")
     lines = math.ceil(len(panels) / COLUMNS)
     figure, axes = pyplot.subplots(lines, COLUMNS, figsize=(4.0 * COLUMNS, 2.8 * lines), squeeze=False)
     for axis, (title, scale, keys) in zip(axes.flat, panels):
-        for key in keys:
-            points = [(row["samples"], row[key]) for row in rows if isinstance(row.get(key), (int, float))]
-            axis.plot([s for s, _ in points], [v for _, v in points], label=key.split("/")[-1])
+        for colour, (run_dir, rows) in enumerate(runs.items()):
+            for style, key in zip(("-", "--", ":"), keys):
+                points = [(row["samples"], row[key]) for row in rows if isinstance(row.get(key), (int, float))]
+                label = key.split("/")[-1] if len(runs) == 1 else names[run_dir] + (f" {key.split('/')[-1]}" if len(keys) > 1 else "")
+                axis.plot([s for s, _ in points], moving_average([v for _, v in points], smooth), style, color=f"C{colour}",
+                          label=label)
         axis.set_title(title, fontsize=10)
         axis.set_yscale(scale)
         axis.set_xlabel("samples", fontsize=8)
         axis.tick_params(labelsize=8)
         axis.grid(alpha=0.3)
-        if len(keys) > 1:
-            axis.legend(fontsize=8)
+        if len(keys) > 1 or len(runs) > 1:
+            axis.legend(fontsize=7)
     for axis in list(axes.flat)[len(panels):]:
         axis.set_visible(False)
-    figure.suptitle(f"{os.path.basename(os.path.normpath(run_dir))}: {rows[-1]['samples']:.0f} samples, {len(rows)} iterations")
+    figure.suptitle(", ".join(f"{names[d]}: {rows[-1]['samples']:.0f} samples, {len(rows)} iterations" for d, rows in runs.items())
+                    + (f" (trailing mean of {smooth} iterations)" if smooth > 1 else ""))
     figure.tight_layout()
     figure.savefig(out, dpi=80)
     pyplot.close(figure)
-    return {"run_dir": run_dir, "out": out, "iterations": len(rows), "samples": rows[-1]["samples"],
-            "panels": [title for title, _, _ in panels]}
+    return {"out": out, "panels": [title for title, _, _ in panels], "smooth": smooth,
+            "runs": [{"run_dir": d, "iterations": len(rows), "samples": rows[-1]["samples"]} for d, rows in runs.items()]}
