@@ -52,7 +52,9 @@ networks:
   discriminator_hidden: [1024, 512] # IGE/MimicKit (§1.1, §1.3); ML-Agents GAIL 2 × 128 (§2.1)
   activation: relu                  # IGE/MimicKit (§1.1); ML-Agents uses Swish ("silu")
   std_type: fixed                   # IGE fixed_sigma, MimicKit actor_std_type FIXED (§1.1, §1.3)
-  action_std: 0.05                  # MimicKit humanoid action_std in normalised action units (§1.3)
+  action_std: 0.3                   # ML-Agents (the paper's trainer) starts σ = 1 on actions clipped to ±3 and divided by 3:
+                                    # 0.33 in our [-1, 1] units; measured (docs/training.md): 0.3 and 0.15 learn far faster than
+                                    # MimicKit's 0.05, whose KL trust region leaves the policy's mean almost still
   mean_init_scale: 0.01             # MimicKit actor_init_output_scale (§1.3)
   logit_init_scale: 1.0             # IGE DISC_LOGIT_INIT_SCALE (§1.1)
 
