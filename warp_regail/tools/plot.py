@@ -105,7 +105,7 @@ def plot(run_dirs: list, out: str, smooth: int = 1) -> dict:
             axis.legend(fontsize=7)
     for axis in list(axes.flat)[len(panels):]:
         axis.set_visible(False)
-    figure.suptitle(", ".join(f"{names[d]}: {rows[-1]['samples']:.0f} samples, {len(rows)} iterations" for d, rows in runs.items())
+    figure.suptitle("\n".join(f"{names[d]}: {rows[-1]['samples']:.0f} samples, {len(rows)} iterations" for d, rows in runs.items())
                     + (f" (trailing mean of {smooth} iterations)" if smooth > 1 else ""))
     figure.tight_layout()
     figure.savefig(out, dpi=80)
