@@ -84,6 +84,7 @@ gail:
   steps_per_iteration: 16           # about 2 epochs × 8 minibatches (MimicKit 16 × 2)
   minibatch_size: 4096              # IGE amp_minibatch_size (§1.1)
   grad_penalty: 5.0                 # IGE disc_grad_penalty, MimicKit (§1.1, §1.3); LowGP 0.2 for dynamic clips
+  penalty_points: expert            # IGE/MimicKit: the penalty at expert samples; ML-Agents (§2.2): "interpolated", WGAN-GP between agent and expert (weight 10)
   logit_reg: 0.01                   # MimicKit, ASE disc_logit_reg (§1.2, §1.3); IGE 0.05
   weight_decay: 1.0e-4              # IGE disc_weight_decay, MimicKit (§1.1, §1.3)
   replay_capacity: 200000           # ASE amp_replay_buffer_size, MimicKit disc_buffer_size (§1.2, §1.3); IGE 1e6

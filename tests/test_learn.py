@@ -14,7 +14,7 @@ from conftest import shared_data
 from warp_regail.config import load_config
 from warp_regail.errors import InputError
 from warp_regail.learn import GAIL, PPO, ActorCritic, Normalizer, ReplayBuffer, RolloutStorage, gae, total_reward
-from warp_regail.learn.gail import REWARD_MAX, logits_and_gradient_penalty
+from warp_regail.learn.gail import REWARD_MAX, interpolated_gradient_penalty, logits_and_gradient_penalty
 from warp_regail.learn.networks import Discriminator
 
 CONFIGS = os.path.join(os.path.dirname(__file__), "..", "configs")
@@ -267,11 +267,13 @@ def walk_frames():
         return torch.tensor(json.load(file)["Frames"], dtype=torch.float32)
 
 
-def test_discriminator_separates_clip_frames_from_random_rows(device):
+@pytest.mark.parametrize("penalty", ["gail.penalty_points=expert", "gail.penalty_points=interpolated"])
+def test_discriminator_separates_clip_frames_from_random_rows(device, penalty):
     """Expert rows: the 39 frames (44 numbers each) of DeepMimic's walk; agent rows: uniform over a box
-    1.5 times the clip's range in every column. Held out: midpoints of consecutive frames, fresh rows."""
+    1.5 times the clip's range in every column. Held out: midpoints of consecutive frames, fresh rows.
+    With either gradient penalty (AMP's at expert samples, ML-Agents' between agent and expert)."""
     torch.manual_seed(0)
-    config = small_config()
+    config = small_config(penalty)
     frames = walk_frames().to(device)
     low, high = frames.min(0).values, frames.max(0).values
     span = (high - low).clamp_min(0.1)
@@ -307,6 +309,28 @@ def test_gradient_penalty_equals_finite_differences():
     assert penalty.item() == pytest.approx(squared.mean().item(), rel=1e-6)
     penalty.backward()  # the penalty trains the weights (double backward through the input gradient)
     assert discriminator.logits.weight.grad.abs().sum() > 0
+
+
+def test_interpolated_penalty_at_coinciding_samples_equals_finite_differences():
+    """Where agent and expert rows coincide every interpolate is that row: the penalty is then the mean of
+    (‖∂sigmoid(D)/∂x‖ − 1)² there, here by central differences."""
+    torch.manual_seed(0)
+    discriminator = Discriminator(7, small_config().networks).double()
+    x = 3 * torch.randn(16, 7, dtype=torch.float64)
+    penalty = interpolated_gradient_penalty(discriminator, x, x.clone())
+    eps, squared = 1e-6, torch.zeros(16, dtype=torch.float64)
+    with torch.no_grad():
+        for i in range(7):
+            step = torch.zeros(7, dtype=torch.float64)
+            step[i] = eps
+            squared += ((torch.sigmoid(discriminator(x + step)) - torch.sigmoid(discriminator(x - step))) / (2 * eps)).square()
+    assert penalty.item() == pytest.approx((squared.sqrt() - 1).square().mean().item(), rel=1e-5)
+    penalty.backward()
+    assert discriminator.logits.weight.grad.abs().sum() > 0
+
+
+def test_unknown_penalty_points_is_a_one_line_error():
+    one_line_error(lambda: small_config("gail.penalty_points=agent"), "penalty_points", "expert", "interpolated", "agent")
 
 
 def test_reward_is_minus_log_one_minus_sigmoid_and_capped():

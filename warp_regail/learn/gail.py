@@ -4,7 +4,9 @@ for the expert), its replay buffer of agent samples, the reward r_D, and the tot
 The loss is the AMP recipe of IsaacGymEnvs `amp_continuous.py` `_disc_loss`:
 BCE on logits (agent 0, expert 1), a gradient penalty on expert samples, logit regularisation of
 the last layer and weight decay of all weights. The penalty is taken w.r.t. the normalised input,
-as IsaacGymEnvs and MimicKit do (gbionics/amp-rsl-rl PR #58 on that choice).
+as IsaacGymEnvs and MimicKit do (gbionics/amp-rsl-rl PR #58 on that choice). Or the penalty of
+ML-Agents' GAIL, the paper's trainer: WGAN-GP's (‖∂sigmoid(D)/∂x‖ − 1)² at random points between agent
+and expert samples (Gulrajani et al. 2017), which keeps D graded all the way from agent to expert.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from .normalizer import Normalizer, NormalizerConfig
 # GAIL reward −log(1 − D) is the same form. Written as softplus(D) capped at −log(1e-4) ≈ 9.21.
 REWARD_MAX = -math.log(1e-4)
 SAVED_BYTES = 15 * 2 ** 20  # a checkpoint keeps at most this much replay: a returned file holds 16 MB at most
+PENALTY_POINTS = ("expert", "interpolated")  # where the gradient penalty is taken: AMP's R1, or ML-Agents' WGAN-GP
 STATISTICS = ("loss", "bce", "grad_penalty", "agent_accuracy", "expert_accuracy", "agent_logit", "expert_logit", "steps_taken")
 
 
@@ -31,15 +34,18 @@ class GAILConfig:
     learning_rate: float  # discriminator (Adam)
     steps_per_iteration: int  # discriminator steps after each PPO update
     minibatch_size: int  # per side: fresh agent, replayed agent, and expert samples each
-    grad_penalty: float  # weight of mean ‖∂D/∂x‖² at expert samples
+    grad_penalty: float  # weight of the gradient penalty
     logit_reg: float  # weight of ‖W_logit‖²
     weight_decay: float  # weight of Σ‖W‖² over all layers
     replay_capacity: int  # agent samples kept (FIFO)
     replay_samples_per_iteration: int  # once the buffer is full, this many random new samples enter per iteration
     normalize_with_expert: bool  # fit the normaliser to agent + expert samples (else agent only; never expert only)
     max_accuracy: float  # a step whose minibatch the discriminator already classifies this well is skipped: r_D stays graded
+    penalty_points: str = "expert"  # PENALTY_POINTS: mean ‖∂D/∂x‖² at expert samples, or ML-Agents' interpolated one
 
     def __post_init__(self):
+        if self.penalty_points not in PENALTY_POINTS:
+            raise ValueError(f"gail penalty_points must be one of {', '.join(PENALTY_POINTS)}, got '{self.penalty_points}'")
         if min(self.steps_per_iteration, self.minibatch_size, self.replay_capacity) < 1:
             raise ValueError("gail steps_per_iteration, minibatch_size and replay_capacity must be >= 1")
 
@@ -86,6 +92,15 @@ def logits_and_gradient_penalty(discriminator: Discriminator, x: torch.Tensor):
     return logits, gradient.square().sum(-1).mean()
 
 
+def interpolated_gradient_penalty(discriminator: Discriminator, agent: torch.Tensor, expert: torch.Tensor):
+    """ML-Agents' GAIL penalty: mean of (‖∂sigmoid(D)/∂x‖ − 1)² at x = ε·agent + (1 − ε)·expert, ε uniform
+    per element as there; differentiable in the discriminator's weights."""
+    epsilon = torch.rand_like(expert)
+    x = (epsilon * agent.detach() + (1 - epsilon) * expert.detach()).requires_grad_(True)
+    (gradient,) = torch.autograd.grad(torch.sigmoid(discriminator(x)).sum(), x, create_graph=True)
+    return ((gradient.square().sum(-1) + 1e-7).sqrt() - 1).square().mean()  # ML-Agents' safe norm: finite at 0
+
+
 def total_reward(disc_reward: torch.Tensor, task_reward: torch.Tensor, w_gail: float, w_task: float) -> torch.Tensor:
     """The reward PPO maximises (paper Fig. 2: the sum of goal and discriminator rewards)."""
     return w_gail * disc_reward + w_task * task_reward
@@ -115,7 +130,12 @@ class GAIL:
         """Discriminator loss of normalised agent and expert batches, and its statistics (a tensor)."""
         c, d = self.config, self.discriminator
         agent_logits = d(agent)
-        expert_logits, grad_penalty = logits_and_gradient_penalty(d, expert)
+        if c.penalty_points == "expert":
+            expert_logits, grad_penalty = logits_and_gradient_penalty(d, expert)
+        else:  # agent rows drawn over fresh and replayed samples, one per expert row
+            expert_logits = d(expert)
+            pairs = agent[torch.randint(0, agent.shape[0], (expert.shape[0],), device=agent.device)]
+            grad_penalty = interpolated_gradient_penalty(d, pairs, expert)
         bce = 0.5 * (F.binary_cross_entropy_with_logits(agent_logits, torch.zeros_like(agent_logits))
                      + F.binary_cross_entropy_with_logits(expert_logits, torch.ones_like(expert_logits)))
         weights = sum(w.square().sum() for w in d.weights())
