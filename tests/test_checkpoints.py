@@ -2,6 +2,7 @@
 synchronisation, one-line errors, atomic saves) and config files (sources, type-checked overrides,
 errors naming the file and key, a round trip)."""
 
+import math
 import os
 import random
 import warnings
@@ -110,6 +111,23 @@ def test_checkpoint_resume_is_bitwise_identical(tmp_path, device):
         iteration(*resumed[:3], config)
     assert_bitwise_equal(snapshot(resumed[3]), snapshot(straight[3]))
     assert os.listdir(tmp_path) == ["checkpoint.pt"]  # no temporary file left
+
+
+@pytest.mark.parametrize("std_type", ["fixed", "learned"])
+def test_resume_takes_a_fixed_std_from_the_config_and_a_learned_one_from_the_checkpoint(tmp_path, std_type):
+    """`train --resume DIR networks.action_std=0.1` lowers a fixed σ (the config holds it); a learned σ is
+    trained state and comes back as saved. The mean network comes back either way."""
+    path = str(tmp_path / "checkpoint.pt")
+    config = small_config(f"networks.std_type={std_type}", "networks.action_std=0.3")
+    saved = build(config)
+    with torch.no_grad():
+        saved[0].policy.log_std.add_(0.25)  # as if a learned σ had moved in training
+    save_checkpoint(path, saved[3], {})
+    resumed = build(small_config(f"networks.std_type={std_type}", "networks.action_std=0.1"), seed=1)
+    load_checkpoint(path, resumed[3])
+    expected = math.log(0.1) if std_type == "fixed" else math.log(0.3) + 0.25
+    assert torch.allclose(resumed[0].policy.log_std, torch.full_like(resumed[0].policy.log_std, expected))
+    assert_bitwise_equal(resumed[0].policy.mean.state_dict(), saved[0].policy.mean.state_dict())
 
 
 def test_learner_does_not_synchronise_with_the_host_on_cuda(device):

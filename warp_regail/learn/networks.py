@@ -65,6 +65,11 @@ class Policy(nn.Module):
         else:
             self.register_buffer("log_std", log_std)
 
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        if not isinstance(self.log_std, nn.Parameter):  # a fixed σ is the config's: a resume may lower it (annealing by resume)
+            state_dict[prefix + "log_std"] = self.log_std.detach().clone()
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
         mean = self.mean(obs)
         # validation would read tensors back to the host at every call
