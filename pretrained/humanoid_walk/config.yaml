@@ -23,7 +23,7 @@ task:
     speed:
     - 0.6
     - 1.6
-    turn_deg: 45.0
+    turn_deg: 180.0
     curriculum_samples: 20000000.0
     final_speed:
     - 0.3
@@ -70,7 +70,7 @@ networks:
   - 256
   activation: relu
   std_type: fixed
-  action_std: 0.3
+  action_std: 0.1
   mean_init_scale: 0.01
   logit_init_scale: 1.0
 normalizer:
@@ -100,15 +100,16 @@ gail:
   learning_rate: 5.0e-05
   steps_per_iteration: 8
   minibatch_size: 512
-  grad_penalty: 5.0
+  grad_penalty: 10.0
   logit_reg: 0.01
   weight_decay: 0.0001
   replay_capacity: 50000
   replay_samples_per_iteration: 1000
   normalize_with_expert: true
-  max_accuracy: 0.9
+  max_accuracy: 1.0
+  penalty_points: interpolated
 train:
   rollout_steps: 64
-  max_samples: 8000000
+  max_samples: 12000000
   checkpoint_every: 50
 clip: ''
