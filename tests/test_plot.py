@@ -83,3 +83,14 @@ def test_plot_errors_are_one_line(tmp_path):
     (broken / "metrics.jsonl").write_text('{"samples": 1, "nothing": ' + str(math.pi) + '}\n')
     result = train("plot", "--run-dir", str(broken), "--out", str(tmp_path / "c.png"))
     assert result.returncode == 1 and "any of the plotted scalars" in result.stderr
+
+
+def test_an_iteration_without_episodes_leaves_a_gap_not_a_dead_curve():
+    """Iterations where no episode ended log NaN episode scalars; the smoothed curve after one stays finite."""
+    from warp_regail.tools.plot import moving_average, series
+
+    rows = [{"samples": 1024 * (i + 1), "episode_seconds": float("nan") if i == 3 else float(i)} for i in range(8)]
+    samples, values = series(rows, "episode_seconds")
+    assert samples == [1024 * (i + 1) for i in range(8) if i != 3]
+    smoothed = moving_average(values, 3)
+    assert all(math.isfinite(v) for v in smoothed) and smoothed[-1] == 6.0  # the mean of 5, 6, 7

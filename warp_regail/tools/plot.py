@@ -59,6 +59,13 @@ def moving_average(values: list, window: int) -> list:
     return [(sums[i + 1] - sums[max(0, i + 1 - window)]) / min(window, i + 1) for i in range(len(values))]
 
 
+def series(rows: list, key: str) -> tuple:
+    """Samples and values of `key` over the rows that logged a finite number for it: an iteration with no
+    completed episode logs NaN episode scalars, which a trailing mean would carry to every later point."""
+    points = [(row["samples"], row[key]) for row in rows if isinstance(row.get(key), (int, float)) and math.isfinite(row[key])]
+    return [s for s, _ in points], [v for _, v in points]
+
+
 def plot(run_dirs: list, out: str, smooth: int = 1) -> dict:
     """Write the learning curves of `run_dirs` to `out` (PNG, or any format matplotlib knows by extension),
     each curve the trailing mean of `smooth` iterations."""
@@ -92,9 +99,9 @@ def plot(run_dirs: list, out: str, smooth: int = 1) -> dict:
     for axis, (title, scale, keys) in zip(axes.flat, panels):
         for colour, (run_dir, rows) in enumerate(runs.items()):
             for style, key in zip(("-", "--", ":"), keys):
-                points = [(row["samples"], row[key]) for row in rows if isinstance(row.get(key), (int, float))]
+                samples, values = series(rows, key)
                 label = key.split("/")[-1] if len(runs) == 1 else names[run_dir] + (f" {key.split('/')[-1]}" if len(keys) > 1 else "")
-                axis.plot([s for s, _ in points], moving_average([v for _, v in points], smooth), style, color=f"C{colour}",
+                axis.plot(samples, moving_average(values, smooth), style, color=f"C{colour}",
                           label=label)
         axis.set_title(title, fontsize=10)
         axis.set_yscale(scale)
