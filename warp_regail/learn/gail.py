@@ -84,11 +84,17 @@ class ReplayBuffer:
         self.head, self.count = state["head"], state["count"]
 
 
-def logits_and_gradient_penalty(discriminator: Discriminator, x: torch.Tensor):
-    """D(x) and mean over samples of ‖∂D/∂x‖² (R1), differentiable in the discriminator's weights."""
+def input_gradient(discriminator: Discriminator, x: torch.Tensor, squash=None):
+    """D(x) and ∂squash(D)/∂x (∂D/∂x without `squash`), differentiable in the discriminator's weights."""
     x = x.detach().requires_grad_(True)
     logits = discriminator(x)
-    (gradient,) = torch.autograd.grad(logits.sum(), x, create_graph=True)
+    (gradient,) = torch.autograd.grad((logits if squash is None else squash(logits)).sum(), x, create_graph=True)
+    return logits, gradient
+
+
+def logits_and_gradient_penalty(discriminator: Discriminator, x: torch.Tensor):
+    """D(x) and mean over samples of ‖∂D/∂x‖² (R1), differentiable in the discriminator's weights."""
+    logits, gradient = input_gradient(discriminator, x)
     return logits, gradient.square().sum(-1).mean()
 
 
@@ -96,8 +102,7 @@ def interpolated_gradient_penalty(discriminator: Discriminator, agent: torch.Ten
     """ML-Agents' GAIL penalty: mean of (‖∂sigmoid(D)/∂x‖ − 1)² at x = ε·agent + (1 − ε)·expert, ε uniform
     per element as there; differentiable in the discriminator's weights."""
     epsilon = torch.rand_like(expert)
-    x = (epsilon * agent.detach() + (1 - epsilon) * expert.detach()).requires_grad_(True)
-    (gradient,) = torch.autograd.grad(torch.sigmoid(discriminator(x)).sum(), x, create_graph=True)
+    _, gradient = input_gradient(discriminator, epsilon * agent + (1 - epsilon) * expert, torch.sigmoid)
     return ((gradient.square().sum(-1) + 1e-7).sqrt() - 1).square().mean()  # ML-Agents' safe norm: finite at 0
 
 
