@@ -45,6 +45,9 @@ task:
   fall_fraction: 0.7                # ReGAIL eq. 5: fall when h < 0.7 h_max
   fall_penalty: 0.0                 # AMP/MimicKit: termination is the penalty, as every reward is >= 0 (r_D, r_v, r_d, r_h in [0, 1];
                                     # kernels/rewards.py): eq. 2 clamped at 0, since unclamped r_v averaged −0.88 and made falling optimal (issue 14)
+  speed_reward: paper               # ReGAIL eq. 2 (clamped to [0, 1]): no reward above the goal speed, no cost either; "exp":
+                                    # ASE HumanoidHeading's exp(−k (speed error² + 0.1 sideways²)), which costs overshoot
+  speed_error_scale: 0.25           # ASE vel_err_scale (used by "exp" only)
 
 networks:
   policy_hidden: [512, 512, 512]    # ReGAIL §6: "3 hidden layers of 512 neurons"

@@ -13,6 +13,8 @@ from .features import GOAL_FACING, GOAL_GAZE, GOAL_HAND, GOAL_VELOCITY
 REWARD_TERMS = 4  # speed/direction r_v, facing r_d, gaze, hand r_h
 REACH_STEP = 0.05  # m per control step (1.5 m/s at 30 Hz): progress this fast or faster earns the full r_h
 STANDSTILL_SPEED = 1.0  # m/s: with a zero velocity goal, r_v falls linearly from 1 at rest to 0 here
+SPEED_REWARDS = ("paper", "exp")  # r_v: eq. 2 clamped to [0, 1], or ASE's heading reward (penalises overshoot)
+TANGENT_ERROR_WEIGHT = 0.1  # ASE HumanoidHeading tangent_err_w: sideways drift counts a tenth of the speed error
 
 
 @wp.func
@@ -31,6 +33,7 @@ def task_rewards(
     previous_hand: wp.array(dtype=wp.vec3),
     previous_target: wp.array(dtype=wp.vec3),
     first_step: wp.array(dtype=int),
+    speed_error_scale: float,  # 0: eq. 2 clamped; > 0: exp(−k (speed error² + 0.1 · sideways²)), 0 when moving away
     # outputs
     rewards: wp.array2d(dtype=float),
     fallen: wp.array(dtype=int),
@@ -39,7 +42,13 @@ def task_rewards(
     velocity = wp.vec2(goal_state[env, GOAL_VELOCITY], goal_state[env, GOAL_VELOCITY + 1])
     target = wp.vec2(goal_local[env, GOAL_VELOCITY], goal_local[env, GOAL_VELOCITY + 1])
     target_speed_sq = wp.dot(target, target)
-    if target_speed_sq > 1.0e-6:
+    if target_speed_sq > 1.0e-6 and speed_error_scale > 0.0:
+        direction = target / wp.sqrt(target_speed_sq)
+        along = wp.dot(velocity, direction)
+        sideways = velocity - along * direction
+        error = wp.sqrt(target_speed_sq) - along
+        r_v = wp.where(along > 0.0, wp.exp(-speed_error_scale * (error * error + TANGENT_ERROR_WEIGHT * wp.dot(sideways, sideways))), 0.0)
+    elif target_speed_sq > 1.0e-6:
         r_v = wp.clamp(wp.dot(velocity, target) / target_speed_sq, 0.0, 1.0)  # eq. 2, clamped below at 0: unbounded below otherwise
     else:
         r_v = 1.0 - wp.min(wp.length(velocity) / STANDSTILL_SPEED, 1.0)

@@ -12,9 +12,9 @@ from warp_regail.sim.model import Model
 NUM = 8
 
 
-def features_for(character, q, qd, goals, device, config=None, up=(0, 0, 1)):
+def features_for(character, q, qd, goals, device, config=None, up=(0, 0, 1), speed_error_scale=0.0):
     model, state = kinematic_state(character, q, qd, device)
-    features = Features(model, config, up=up)
+    features = Features(model, config, up=up, speed_error_scale=speed_error_scale)
     for name, values in goals.items():
         getattr(features.goals, name).assign(values.astype(np.float32))
     features.compute(state)
@@ -121,15 +121,29 @@ def heading(rotation):
     return np.stack([forward, np.cross([0, 0, 1.0], forward), [0, 0, 1.0]], 1)
 
 
+def speed_reward(velocity, target, speed_error_scale):
+    """r_v in numpy: eq. 2 clamped (scale 0), or ASE's heading reward exp(−k (error² + 0.1 sideways²))."""
+    if np.dot(target, target) <= 1e-6:
+        return 1.0 - min(np.linalg.norm(velocity), 1.0)
+    if speed_error_scale == 0.0:
+        return np.clip(np.dot(velocity, target) / np.dot(target, target), 0.0, 1.0)
+    direction = target / np.linalg.norm(target)
+    along = np.dot(velocity, direction)
+    sideways = velocity - along * direction
+    error = np.linalg.norm(target) - along
+    return np.exp(-speed_error_scale * (error ** 2 + 0.1 * np.dot(sideways, sideways))) if along > 0 else 0.0
+
+
 @pytest.mark.parametrize("name", CHARACTERS)
-def test_goal_deviation_and_rewards_match_numpy_reference(name, device):
+@pytest.mark.parametrize("speed_error_scale", [0.0, 2.0])
+def test_goal_deviation_and_rewards_match_numpy_reference(name, speed_error_scale, device):
     character = load_character(name)
     oracle = MujocoOracle(character.path)
     rng = np.random.default_rng(7)
     q, qd = random_state(character, rng, NUM)
     goals = random_goals(rng, NUM)
     goals["velocity"][0] = 0.0  # eq. 2 at a zero velocity goal
-    features = features_for(character, q, qd, goals, device)
+    features = features_for(character, q, qd, goals, device, speed_error_scale=speed_error_scale)
     previous_hand = rng.normal(size=(NUM, 3)).astype(np.float32)
     previous_target = rng.normal(size=(NUM, 3)).astype(np.float32)
     features.previous_hand.assign(previous_hand)
@@ -152,14 +166,27 @@ def test_goal_deviation_and_rewards_match_numpy_reference(name, device):
         hand_local = frame.T @ (xpos[hand] - xpos[0]) if hand >= 0 else np.zeros(3)
         expected = np.concatenate([velocity - target, [1.0, 0.0] - facing, head_direction - gaze, hand_local - goals["hand"][i]])
         assert np.abs(deviation[i] - expected).max() <= 1e-5 * max(1.0, np.abs(expected).max())
-        if np.dot(target, target) > 1e-6:
-            r_v = np.clip(np.dot(velocity, target) / np.dot(target, target), 0.0, 1.0)
-        else:
-            r_v = 1.0 - min(np.linalg.norm(velocity), 1.0)
+        r_v = speed_reward(velocity, target, speed_error_scale)
         progress = np.linalg.norm(previous_hand[i] - previous_target[i]) - np.linalg.norm(hand_local - previous_target[i])
         r_h = np.clip(progress / 0.05, 0.0, 1.0)  # 5 cm per control step earns the full reward
         expected_rewards = [r_v, 0.5 + 0.5 * facing[0], 0.5 + 0.5 * np.dot(head_direction, gaze), r_h]
         assert np.abs(rewards[i] - expected_rewards).max() <= 1e-4
+
+
+def test_exp_speed_reward_costs_overshoot_where_eq_2_does_not(device):
+    """Walking 1.2 m/s straight ahead: for a 0.5 m/s goal ahead eq. 2 pays the full 1 and the exp form
+    less; at the goal speed both pay 1; for a goal behind both pay 0."""
+    character = load_character("humanoid")
+    q, qd = character.rest_q()[None].repeat(3, 0), np.zeros((3, character.nv))
+    qd[:, 0] = 1.2  # the rest pose faces +x
+    goals = {"velocity": np.array([[0.5, 0, 0], [1.2, 0, 0], [-1.0, 0, 0]])}
+    paper, exp = (features_for(character, q, qd, goals, device, speed_error_scale=k) for k in (0.0, 2.0))
+    for features in (paper, exp):
+        features.compute_rewards()
+    r_paper, r_exp = paper.rewards.numpy()[:, 0], exp.rewards.numpy()[:, 0]
+    assert r_paper[0] == pytest.approx(1.0) and r_exp[0] < 0.6
+    assert r_paper[1] == pytest.approx(1.0, abs=1e-5) and r_exp[1] == pytest.approx(1.0, abs=1e-5)
+    assert r_paper[2] == 0.0 and r_exp[2] == 0.0
 
 
 def test_termination_fires_exactly_at_seventy_percent_of_standing_height(device):

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import yaml
 
 from .errors import InputError
+from .kernels.rewards import SPEED_REWARDS
 from .task.features import ObservationConfig
 from .learn.gail import GAILConfig
 from .learn.networks import NetworkConfig
@@ -53,6 +54,17 @@ class TaskConfig:
     w_task: float  # weight of the summed task rewards (r_v, r_d, gaze, r_h of the task's goals)
     fall_fraction: float  # fall when the height h < fall_fraction · h_max (eq. 5)
     fall_penalty: float  # reward −fall_penalty on the step that falls (§5.5), which terminates the episode
+    # r_v (kernels/rewards.py): "paper", eq. 2 clamped to [0, 1], flat above the goal speed; or "exp", ASE's heading
+    # reward exp(−k (error² + 0.1 sideways²)) with k = speed_error_scale, which also costs overshoot. Defaults: runs
+    # saved before the fields existed resume as they were.
+    speed_reward: str = "paper"
+    speed_error_scale: float = 0.25  # ASE HumanoidHeading vel_err_scale
+
+    def __post_init__(self):
+        if self.speed_reward not in SPEED_REWARDS:
+            raise ValueError(f"task.speed_reward={self.speed_reward!r} is not one of " + ", ".join(map(repr, SPEED_REWARDS)))
+        if self.speed_error_scale <= 0.0:
+            raise ValueError(f"task.speed_error_scale must be above 0, got {self.speed_error_scale}")
 
 
 @dataclass

@@ -39,6 +39,7 @@ class EnvSettings:
     observation: ObservationConfig = None
     fall_fraction: float = 0.7
     fall_penalty: float = 1.0
+    speed_error_scale: float = 0.0  # r_v's form, Features(speed_error_scale=...): 0 for eq. 2 clamped
     timestep: float = 1.0 / 240.0
     projectiles: int = 0  # cubes per env for play's throws (Simulator.set_projectiles)
     first_env: int = 0  # index of the first env in the run when these are one rank's share (terrain spots)
@@ -75,7 +76,8 @@ class Env:
         if wp.get_device(self.device).is_cuda:  # torch works on Warp's stream: no races with the kernels, and graphs capture
             torch.cuda.set_stream(wp.stream_to_torch(wp.get_stream(self.device)))
         observation = settings.observation or ObservationConfig()
-        self.features = Features(self.sim.model, observation, fall_fraction=settings.fall_fraction, terrain=self.terrain)
+        self.features = Features(self.sim.model, observation, fall_fraction=settings.fall_fraction, terrain=self.terrain,
+                                 speed_error_scale=settings.speed_error_scale)
         self.schedule = GoalSchedule(self.features.goals, settings.goals or GoalRanges(), seed)
         self.reward_columns = torch.tensor([REWARD_OF_GOAL[g] for g in observation.goals], device=self.torch_device, dtype=torch.long)
 

@@ -115,12 +115,14 @@ class Features:
     """Owns the feature buffers of `model.num_envs` characters and launches the feature kernels."""
 
     def __init__(self, model: Model, config: ObservationConfig | None = None, up=(0.0, 0.0, 1.0),
-                 fall_fraction: float = 0.7, terrain: Terrain | None = None):
+                 fall_fraction: float = 0.7, terrain: Terrain | None = None, speed_error_scale: float = 0.0):
+        """`speed_error_scale`: r_v's form (kernels/rewards.py task_rewards): 0 for eq. 2 clamped, k > 0 for
+        ASE's exp(−k · error²)."""
         self.model = model
         self.character = character = model.character
         self.config = config or ObservationConfig()
         self.up = wp.vec3(*(np.asarray(up, dtype=np.float64) / np.linalg.norm(up)))
-        self.fall_fraction = fall_fraction
+        self.fall_fraction, self.speed_error_scale = fall_fraction, speed_error_scale
         self.height_max = standing_height(character)
         n, device = model.num_envs, model.device
         self.terrain = terrain or Terrain(TerrainConfig(kind="flat"), n, device)
@@ -184,7 +186,7 @@ class Features:
         """Task rewards r_v, r_d, gaze, r_h (eq. 2-4) and the fall flag (eq. 5) after `compute`."""
         wp.launch(reward_kernels.task_rewards, dim=self.model.num_envs,
                   inputs=[self.goal_state, self.goal_local, self.height, self.height_max, self.fall_fraction,
-                          self.previous_hand, self.previous_target, self.first_step],
+                          self.previous_hand, self.previous_target, self.first_step, self.speed_error_scale],
                   outputs=[self.rewards, self.fallen], device=self.model.device)
 
     def torch(self, name: str) -> torch.Tensor:
