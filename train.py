@@ -118,7 +118,7 @@ def command_train(args) -> dict:
     from warp_regail.config import load_config
     from warp_regail.errors import RunStopped
     from warp_regail.learn import distributed
-    from warp_regail.runner import Runner, last_checkpoint, rank_share
+    from warp_regail.runner import Runner, last_checkpoint, rank_share, train_run
     from warp_regail.tools.progress import progress_bar
 
     budget = [] if args.max_samples is None else [f"train.max_samples={args.max_samples}"]  # saved in config.yaml: a resume keeps it
@@ -176,7 +176,12 @@ def command_train(args) -> dict:
                                 f"KL {statistics['ppo/approx_kl']:.3f}, disc acc {disc_accuracy:.2f}", refresh=False)
             bar.update(min(runner.samples, max_samples) - bar.n)
 
-        runner.train(max_samples, progress=None if runner.rank else progress, stop=lambda: stop["now"])
+        def on_stage(index, runner):
+            if runner.rank == 0:
+                bar.write(f"train.py train: stage {index + 1} at {runner.samples} samples: "
+                          + " ".join(runner.config.stages[index].overrides), file=sys.stderr)
+
+        runner = train_run(runner, progress=None if runner.rank else progress, stop=lambda: stop["now"], on_stage=on_stage)
     distributed.finish()
     if runner.rank:
         return None  # rank 0 reports

@@ -220,6 +220,23 @@ def test_config_overrides_are_type_checked(tmp_path):
     one_line_error(lambda: load_config(HUMANOID, ["task.goals.speed=[2.0, 1.0]"]), "speed")
 
 
+def test_stage_overrides_are_checked_when_the_config_loads():
+    """A stage that would fail part-way through a run fails at the start, naming the stage and the key."""
+    def stage(*overrides, samples=100):
+        return "stages=[{samples: %d, overrides: [%s]}]" % (samples, ", ".join(f'"{o}"' for o in overrides))
+
+    config = load_config(HUMANOID, [stage("networks.action_std=0.1")])
+    assert config.stages[0].overrides == ("networks.action_std=0.1",) and not config.stages[0].done
+    assert config.networks.action_std == 0.3  # not before the run gets there
+    one_line_error(lambda: load_config(HUMANOID, [stage("ppo.lamda=0.9")]), "stages[0]", "'ppo.lamda'")
+    one_line_error(lambda: load_config(HUMANOID, [stage("ppo.epochs=2.5")]), "stages[0]", "integer")
+    for fixed in ("env.num_envs=64", "networks.policy_hidden=[64]", "task.observation.velocity=absolute", "character=quadruped"):
+        one_line_error(lambda: load_config(HUMANOID, [stage(fixed)]), "stages[0]", fixed.partition("=")[0], "cannot change")
+    both = "stages=[{samples: 200, overrides: []}, {samples: 100, overrides: []}]"
+    one_line_error(lambda: load_config(HUMANOID, [both]), "order of samples")
+    one_line_error(lambda: load_config(HUMANOID, ["stages=[{samples: 100}]"]), "stages[0].overrides", "missing")
+
+
 def test_config_file_errors_name_the_file_and_key(tmp_path):
     text = open(HUMANOID).read()
     unknown = tmp_path / "unknown.yaml"

@@ -15,7 +15,7 @@ import torch
 
 from test_cli import ROOT, train
 from warp_regail.config import load_config
-from warp_regail.runner import CHECKPOINT, Runner
+from warp_regail.runner import CHECKPOINT, Runner, train_run
 
 SMALL = ["env.num_envs=4", "train.rollout_steps=8", "train.checkpoint_every=1", "ppo.num_minibatches=2", "ppo.epochs=2",
          "networks.policy_hidden=[64,64]", "networks.critic_hidden=[64,64]", "networks.discriminator_hidden=[64,64]",
@@ -44,6 +44,30 @@ def test_resume_equals_a_straight_run_bitwise(tmp_path):
     assert resumed.iteration == straight.iteration == 3
     assert torch.equal(parameters(resumed), parameters(straight))
     assert torch.equal(resumed.env.q, straight.env.q)
+
+
+def test_a_stage_equals_a_resume_with_its_overrides_bitwise_and_is_applied_once(tmp_path):
+    """A run whose config changes σ, the goals and the discriminator's penalty at 64 samples (iteration 2) ends
+    as the run stopped there and resumed with those overrides; its config.yaml marks the stage done, so a
+    later resume keeps an override of its own instead of the stage's."""
+    torch.set_num_threads(1)
+    changes = ["networks.action_std=0.1", "task.goals.turn_deg=180", "gail.penalty_points=interpolated"]
+    stage = "stages=[{samples: 64, overrides: [" + ", ".join(changes) + "]}]"
+    staged = train_run(Runner(load_config(CONFIG, SMALL + ["train.max_samples=96", stage]), str(tmp_path / "staged")))
+    first = Runner(load_config(CONFIG, SMALL + ["train.max_samples=64"]), str(tmp_path / "manual"))
+    first.train(64)
+    manual = Runner(load_config(os.path.join(first.run_dir, "config.yaml"), changes), first.run_dir)
+    manual.load(os.path.join(first.run_dir, CHECKPOINT))
+    manual.train(96)
+    assert staged.samples == manual.samples == 96
+    assert torch.equal(parameters(staged), parameters(manual))
+    assert torch.equal(staged.env.q, manual.env.q)
+    saved = load_config(os.path.join(staged.run_dir, "config.yaml"), ["networks.action_std=0.05", "train.max_samples=128"])
+    assert saved.stages[0].done and saved.task.goals.turn_deg == 180.0
+    resumed = Runner(saved, staged.run_dir)
+    resumed.load(os.path.join(staged.run_dir, CHECKPOINT))
+    resumed = train_run(resumed)
+    assert resumed.samples == 128 and resumed.config.networks.action_std == 0.05
 
 
 def test_killed_run_resumes_from_its_last_checkpoint_to_its_own_budget(tmp_path):

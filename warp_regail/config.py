@@ -75,6 +75,23 @@ class TrainConfig:
 
 
 @dataclass
+class Stage:
+    """A change of settings part-way through a run (e.g. every goal direction after the walk is learned): at
+    the first iteration whose sample count reaches `samples`, the run is checkpointed and resumed with
+    `overrides`, as `train --resume DIR OVERRIDES` would."""
+
+    samples: int
+    overrides: tuple  # key=value, as train.py takes them
+    done: bool = False  # set in the run's config.yaml once applied: a resume neither repeats it nor undoes a later override
+
+
+# What a stage cannot change: the shapes of the envs, networks and observations that a checkpoint carries
+FIXED_IN_STAGES = ("character", "clip", "seed", "device", "stages", "env.num_envs", "env.fixed_gains", "task.observation.",
+                   "networks.policy_hidden", "networks.critic_hidden", "networks.discriminator_hidden", "networks.std_type",
+                   "train.rollout_steps")
+
+
+@dataclass
 class Config:
     character: str  # bundled name or MJCF path
     seed: int
@@ -89,6 +106,12 @@ class Config:
     # The reference clip, any format train.py clip reads; "" = the character's bundled walk. A default, so
     # that runs saved before the field existed still resume.
     clip: str = ""
+    stages: tuple[Stage, ...] = ()  # in order of samples; runs saved before the field existed have none
+
+    def __post_init__(self):
+        counts = [stage.samples for stage in self.stages]
+        if counts != sorted(counts):
+            raise ValueError(f"stages must be in order of samples, got {counts}")
 
 
 def _is_section(kind) -> bool:
@@ -103,6 +126,12 @@ def _convert(kind, value, key: str, source: str):
 
     if _is_section(kind):
         return _build(kind, value, key + ".", source)
+    if typing.get_origin(kind) is tuple:  # a list of sections
+        if not isinstance(value, (list, tuple)):
+            fail("a list")
+        section = typing.get_args(kind)[0]  # items an override already built stay as they are
+        return tuple(item if isinstance(item, section) else _build(section, item, f"{key}[{i}].", source)
+                     for i, item in enumerate(value))
     if kind is bool:
         return value if isinstance(value, bool) else fail("true or false")
     if kind is str:
@@ -205,11 +234,31 @@ def _merge(base: dict, changes: dict) -> dict:
 
 
 def load_config(path: str, overrides: typing.Sequence[str] = ()) -> Config:
-    """Config from a YAML file plus `key=value` overrides; bad input gives a one-line InputError."""
+    """Config from a YAML file plus `key=value` overrides; bad input gives a one-line InputError, also for a
+    stage whose overrides would not apply."""
     data = _read_yaml(path)
     for override in overrides:
         _apply_override(data, override)
-    return _build(Config, data, "", path)
+    config = _build(Config, data, "", path)
+    for index in range(len(config.stages)):
+        apply_stage(config, index, f"{path}: stages[{index}]")
+    return config
+
+
+def apply_stage(config: Config, index: int, source: str = "") -> Config:
+    """`config` with stage `index`'s overrides applied and the stage marked done."""
+    data = config_dict(config)
+    for override in config.stages[index].overrides:
+        key = override.partition("=")[0]
+        if any(key == fixed or key.startswith(fixed.rstrip(".") + ".") for fixed in FIXED_IN_STAGES):
+            raise InputError(f"{source or f'stages[{index}]'}: '{key}' cannot change during a run (the checkpoint "
+                             "carries its shapes); start a new run to change it")
+        try:
+            _apply_override(data, override)
+        except InputError as error:
+            raise InputError(f"{source or f'stages[{index}]'}: {error}") from None
+    data["stages"][index]["done"] = True
+    return _build(Config, data, "", source or f"stages[{index}]")
 
 
 def _plain(value):

@@ -15,7 +15,7 @@ import torch
 import warp as wp
 
 from .assets.reader import load_character
-from .config import Config, config_dict, save_config
+from .config import Config, apply_stage, config_dict, save_config
 from .task.env import Env, EnvSettings
 from .assets.motion import bundled_clip_path, load_any_clip, load_clip
 from .errors import InputError
@@ -320,3 +320,32 @@ class Runner:
             if self.iteration % self.config.train.checkpoint_every == 0:
                 self.save()
         self.save()
+
+
+def next_stage(config: Config) -> int | None:
+    """The index of the run's first stage not yet applied, or None."""
+    return next((i for i, stage in enumerate(config.stages) if not stage.done), None)
+
+
+def train_run(runner: Runner, progress=None, stop=lambda: False, on_stage=None) -> Runner:
+    """Train a built (and maybe resumed) runner to its config's train.max_samples, through the config's stages:
+    where the samples reach a stage, the run is resumed from the checkpoint just written with the stage applied
+    (marked done in config.yaml), exactly as `train --resume DIR OVERRIDES` would. Returns the last runner;
+    `on_stage(index, runner)` is told of each stage applied."""
+    while True:
+        index = next_stage(runner.config)
+        if index is not None and runner.samples >= runner.config.stages[index].samples:
+            config, samples, run_dir = apply_stage(runner.config, index), runner.samples, runner.run_dir
+            runner = None  # its envs and networks go before the next ones are built
+            runner = Runner(config, run_dir)
+            if samples:
+                distributed.barrier()  # rank 0 has written the checkpoint every rank now loads
+                runner.load(os.path.join(run_dir, CHECKPOINT))
+            if on_stage:
+                on_stage(index, runner)
+            continue
+        budget = runner.config.train.max_samples
+        target = budget if index is None else min(budget, runner.config.stages[index].samples)
+        runner.train(target, progress=progress, stop=stop)
+        if runner.samples < target or runner.samples >= budget:  # stopped, or done
+            return runner

@@ -110,6 +110,12 @@ def any_rank(flag: bool, device) -> bool:
     return bool(value.item())
 
 
+def barrier():
+    """Wait until every rank gets here (no-op in a single process)."""
+    if world_size() > 1:
+        dist.barrier()
+
+
 def broadcast_(*modules):
     """Every rank takes rank 0's parameters and buffers."""
     if world_size() == 1:
