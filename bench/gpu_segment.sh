@@ -8,7 +8,8 @@
 # $OUT/walk: copy them to gpu_runs/walk for the next call.
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower; OVERRIDES (default
-# none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15".
+# none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15"; CONFIG (default
+# train.py's) the new run's config file, e.g. one with stages.
 set -uo pipefail
 seconds=${1:?usage: gpu_segment.sh SECONDS [PROFILE]}
 profile=${2:-0}
@@ -17,6 +18,7 @@ run=gpu_runs/walk
 device=${DEVICE:-cuda}
 envs=${ENVS:-4096}
 pgs=${PGS:-auto}
+config=(${CONFIG:+--config "$CONFIG"})
 read -ra overrides <<< "${OVERRIDES:-}"
 mkdir -p "$out/walk"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
@@ -44,7 +46,7 @@ if [ -f "$run/checkpoint.pt" ]; then
   chmod -R u+w "$run"  # files that came back through the device tool are read-only
   start=(--resume "$run")
 else
-  start=(--envs "$envs" --run-dir "$run" "env.pgs=$pgs" "${overrides[@]}")
+  start=("${config[@]}" --envs "$envs" --run-dir "$run" "env.pgs=$pgs" "${overrides[@]}")
 fi
 timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > "$out/train.log" 2>&1
 cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"
