@@ -2,6 +2,8 @@
 # trained in (docs/training.md "Goal following"); about 3 h 40 min of iterations on one CPU core:
 #   OMP_NUM_THREADS=1 python train.py train --config configs/humanoid_walk_shipped.yaml --run-dir runs/humanoid_walk
 base: humanoid_walk_cpu.yaml
+task:
+  name: walk_shipped                # train.py train --task walk_shipped finds this file
 env:
   num_envs: 32                      # [measured] the shipped run's envs (one core: ~620 samples/s)
 train:

@@ -3,6 +3,8 @@
 # iterations on one CPU core:
 #   OMP_NUM_THREADS=1 python train.py train --config configs/quadruped_walk_shipped.yaml --run-dir runs/quadruped_walk
 base: quadruped_walk.yaml
+task:
+  name: walk_shipped                # train.py train --task walk_shipped --character quadruped finds this file
 env:
   num_envs: 32                      # [measured] the shipped run's envs (one core)
 train:
