@@ -22,7 +22,7 @@ from test_training import CONFIG, SMALL, parameters
 from warp_regail.config import load_config
 from warp_regail.errors import InputError
 from warp_regail.learn import GAIL, PPO, ActorCritic, Normalizer, RolloutStorage, distributed
-from warp_regail.runner import CHECKPOINT, Runner, rank_share
+from warp_regail.runner import CHECKPOINT, Runner, rank_share, train_run
 
 RANKS = 2
 
@@ -237,6 +237,26 @@ def test_a_two_rank_resume_continues_exactly_like_an_uninterrupted_two_rank_run(
     assert torch.equal(ranks[0]["straight"][0], ranks[1]["straight"][0])  # one learner
     assert not torch.equal(ranks[0]["start"], ranks[1]["start"])  # two streams of envs, not one twice
     assert any(name.startswith("checkpoint.env.rank1.") for name in os.listdir(tmp_path / "resumed"))
+
+
+def staged_against_manual(run_dir):
+    """On each rank: a run with a stage at 64 samples (iteration 2 of 32 samples) against 2 iterations, save, and
+    a resume with the stage's overrides; what they reach."""
+    changes = ["networks.action_std=0.1", "gail.penalty_points=interpolated"]
+    stage = "stages=[{samples: 64, overrides: [" + ", ".join(changes) + "]}]"
+    staged = train_run(Runner(config_of("train.max_samples=96", stage), os.path.join(run_dir, "staged")))
+    first = Runner(config_of(), os.path.join(run_dir, "manual"))
+    first.train(64)
+    manual = Runner(config_of(*changes), first.run_dir)
+    manual.load(os.path.join(first.run_dir, CHECKPOINT))
+    manual.train(96)
+    return [(parameters(runner), runner.env.q.clone(), runner.samples) for runner in (staged, manual)]
+
+
+def test_a_two_rank_stage_equals_a_two_rank_resume_with_its_overrides(tmp_path):
+    for staged, manual in on_ranks(staged_against_manual, str(tmp_path)):
+        assert staged[2] == manual[2] == 96
+        assert torch.equal(staged[0], manual[0]) and torch.equal(staged[1], manual[1])
 
 
 def test_a_config_that_does_not_split_over_the_ranks_is_a_one_line_error():
