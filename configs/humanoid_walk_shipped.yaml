@@ -1,5 +1,5 @@
 # pretrained/humanoid_walk's run in one command: humanoid_walk_cpu.yaml on 32 envs, in the stages it was
-# trained in (docs/training.md "Goal following"); about 4 h 40 min of iterations on one CPU core:
+# trained in (docs/training.md "Goal following"); about 3 h 40 min of iterations on one CPU core:
 #   OMP_NUM_THREADS=1 python train.py train --config configs/humanoid_walk_shipped.yaml --run-dir runs/humanoid_walk
 base: humanoid_walk_cpu.yaml
 task:
@@ -7,7 +7,7 @@ task:
 env:
   num_envs: 32                      # [measured] the shipped run's envs (one core: ~620 samples/s)
 train:
-  max_samples: 10401792             # [measured] where pretrained/humanoid_walk was shipped (5079 iterations of 2048)
+  max_samples: 8204288              # [measured] where pretrained/humanoid_walk was shipped (4006 iterations of 2048)
   checkpoint_every: 50              # [inferred] a checkpoint every ~3 min on one core
 stages:
   - samples: 5193728                # [measured] the σ 0.3 walk is learned but ignores goals past ±45°: every direction now
@@ -16,5 +16,3 @@ stages:
     overrides: [gail.penalty_points=interpolated, gail.grad_penalty=10, gail.max_accuracy=1.0]  # ML-Agents GAIL, trained every step
   - samples: 7337984                # [measured] the mean action follows goals as the sampled one did only at σ 0.1
     overrides: [networks.action_std=0.1]  # ML-Agents' σ falls as it learns; ours is fixed, so lowered here
-  - samples: 8204288                # [measured] eq. 2 pays nothing for speed control above the goal: 0.5 m/s goals walked at 1.15
-    overrides: [task.speed_reward=exp, task.speed_error_scale=2.0]  # ASE's heading reward, [measured] k = 2 (0.25 and 4 did worse)
