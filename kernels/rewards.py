@@ -43,10 +43,11 @@ def task_rewards(
     target = wp.vec2(goal_local[env, GOAL_VELOCITY], goal_local[env, GOAL_VELOCITY + 1])
     target_speed_sq = wp.dot(target, target)
     if target_speed_sq > 1.0e-6 and speed_error_scale > 0.0:
-        direction = target / wp.sqrt(target_speed_sq)
+        target_speed = wp.sqrt(target_speed_sq)
+        direction = target / target_speed
         along = wp.dot(velocity, direction)
         sideways = velocity - along * direction
-        error = wp.sqrt(target_speed_sq) - along
+        error = target_speed - along
         r_v = wp.where(along > 0.0, wp.exp(-speed_error_scale * (error * error + TANGENT_ERROR_WEIGHT * wp.dot(sideways, sideways))), 0.0)
     elif target_speed_sq > 1.0e-6:
         r_v = wp.clamp(wp.dot(velocity, target) / target_speed_sq, 0.0, 1.0)  # eq. 2, clamped below at 0: unbounded below otherwise

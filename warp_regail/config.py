@@ -86,7 +86,7 @@ class Stage:
 
 
 # What a stage cannot change: the shapes of the envs, networks and observations that a checkpoint carries
-FIXED_IN_STAGES = ("character", "clip", "seed", "device", "stages", "env.num_envs", "env.fixed_gains", "task.observation.",
+FIXED_IN_STAGES = ("character", "clip", "seed", "device", "stages", "env.num_envs", "env.fixed_gains", "task.observation",
                    "networks.policy_hidden", "networks.critic_hidden", "networks.discriminator_hidden", "networks.std_type",
                    "train.rollout_steps")
 
@@ -247,18 +247,19 @@ def load_config(path: str, overrides: typing.Sequence[str] = ()) -> Config:
 
 def apply_stage(config: Config, index: int, source: str = "") -> Config:
     """`config` with stage `index`'s overrides applied and the stage marked done."""
+    source = source or f"stages[{index}]"
     data = config_dict(config)
     for override in config.stages[index].overrides:
         key = override.partition("=")[0]
-        if any(key == fixed or key.startswith(fixed.rstrip(".") + ".") for fixed in FIXED_IN_STAGES):
-            raise InputError(f"{source or f'stages[{index}]'}: '{key}' cannot change during a run (the checkpoint "
-                             "carries its shapes); start a new run to change it")
+        if any(key == fixed or key.startswith(fixed + ".") for fixed in FIXED_IN_STAGES):
+            raise InputError(f"{source}: '{key}' cannot change during a run (the checkpoint carries its shapes); "
+                             "start a new run to change it")
         try:
             _apply_override(data, override)
         except InputError as error:
-            raise InputError(f"{source or f'stages[{index}]'}: {error}") from None
+            raise InputError(f"{source}: {error}") from None
     data["stages"][index]["done"] = True
-    return _build(Config, data, "", source or f"stages[{index}]")
+    return _build(Config, data, "", source)
 
 
 def _plain(value):

@@ -117,7 +117,7 @@ class Features:
     def __init__(self, model: Model, config: ObservationConfig | None = None, up=(0.0, 0.0, 1.0),
                  fall_fraction: float = 0.7, terrain: Terrain | None = None, speed_error_scale: float = 0.0):
         """`speed_error_scale`: r_v's form (kernels/rewards.py task_rewards): 0 for eq. 2 clamped, k > 0 for
-        ASE's exp(−k · error²)."""
+        ASE's exp(−k (error² + 0.1 sideways²))."""
         self.model = model
         self.character = character = model.character
         self.config = config or ObservationConfig()
