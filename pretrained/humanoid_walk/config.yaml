@@ -41,8 +41,8 @@ task:
     - 0.05
     - 0.45
     resample_seconds:
+    - 1.0
     - 2.0
-    - 5.0
   observation:
     velocity: relative
     pose_frame: parent
@@ -57,6 +57,8 @@ task:
   w_task: 0.5
   fall_fraction: 0.7
   fall_penalty: 0.0
+  speed_reward: exp
+  speed_error_scale: 2.0
 networks:
   policy_hidden:
   - 512
@@ -110,6 +112,7 @@ gail:
   penalty_points: interpolated
 train:
   rollout_steps: 64
-  max_samples: 12000000
+  max_samples: 14200000
   checkpoint_every: 50
 clip: ''
+stages: []
