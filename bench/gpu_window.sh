@@ -2,8 +2,8 @@
 # One GPU call's measurements, run as `bash .device/run.sh bash bench/gpu_window.sh COMMIT [SECONDS]` with carry
 # [".whl", ".before", ".device/run.sh"] (.whl: MuJoCo Warp's wheels, bench/mujoco_warp.py says which;
 # .before: `git archive 50fd47a | tar -x -C .before`). Most wanted first, as the call may be cut short.
-# Writes under $OUT: pgs.txt (the PGS one thread vs a block per env; first, as it also fills the kernel
-# cache), train.log and metrics.jsonl (training throughput at 4096 envs, train's own log), the compare results JSON (ours
+# Writes under $OUT: pgs.txt (standing and fallen: the PGS one thread vs a block per env, env-major vs env-minor
+# arrays; first, as it also fills the kernel cache), train.log and metrics.jsonl (training throughput at 4096 envs, train's own log), the compare results JSON (ours
 # now and before against MuJoCo Warp, contacts on), profile_standing.txt and profile_fallen.txt (per-stage
 # time at 4096 envs), step_profile.txt (where a training env step's time goes).
 set -uo pipefail
@@ -16,13 +16,16 @@ export PYTHONPATH="$PWD:$PYTHONPATH"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 
 limit=$((seconds / 7))  # the first run compiles every kernel
-for pgs in block thread; do
-  timeout "$limit" python3 train.py bench physics --device cuda --envs 1024 4096 16384 --contacts --seconds 1 \
-    --pgs "$pgs" --json | grep '^{' | tee -a "$out/pgs.txt" | python3 -c "
+for variant in "--pgs block" "--pgs block --env-minor" "--pgs thread"; do
+  for state in standing fallen; do
+    timeout "$limit" python3 train.py bench physics --device cuda --envs 1024 4096 16384 --state "$state" --contacts \
+      --seconds 1 $variant --json | grep '^{' | tee -a "$out/pgs.txt" | python3 -c "
 import json, sys
 for run in json.loads(sys.stdin.read())['runs'].values():
-    print(run['pgs'], run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')"
-  limit=$((seconds / 16))
+    print(run['pgs'], 'env-minor' if run['env_minor'] else 'env-major', run['state'], run['envs'],
+          round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')"
+    limit=$((seconds / 24))
+  done
 done
 
 timeout -s INT $((seconds / 4)) python3 train.py train --device cuda --envs 4096 --run-dir runs/gpu --no-usd \

@@ -13,6 +13,7 @@ env:
   physics_hz: 120                   # IGE HumanoidAMP sim dt 1/60 with 2 substeps; stress at 120 Hz, 32 envs × 300 steps,
                                     # Perlin ground and cubes: 0 non-finite (README "Physics rate"); 240 Hz costs twice the time
   pgs: auto                         # [inferred] the PGS kernel: block (32 lanes per env) on CUDA, thread on CPU; or thread, block
+  env_minor: false                  # [inferred] per-env arrays env-major; true: env index fastest (one cache line per warp's load on CUDA)
   episode_seconds: 10               # IGE 300 steps at 30 Hz, MimicKit episode_length 10 s (§1.1, §1.3)
   fixed_gains: false                # ReGAIL §3.1: the policy sets the PD gains; true = fixed-gain ablation (§6.1)
   terrain:

@@ -99,3 +99,10 @@ def test_env_pgs_picks_the_simulators_solver_kernel(device):
     for setting, expected in (("thread", "thread"), ("block", "block"), ("auto", "block" if device != "cpu" else "thread")):
         config = load_config(GAZE, [f"device={device}", f"env.pgs={setting}"])
         assert make_env(config, num_envs=1).sim.pgs == expected
+
+
+def test_env_minor_reaches_the_training_envs_simulator(device):
+    for setting in (False, True):
+        config = load_config(GAZE, [f"device={device}", f"env.env_minor={str(setting).lower()}"])
+        sim = make_env(config, num_envs=2).sim
+        assert sim.env_minor == setting and (sim.state.q.strides[0] == 4) == setting

@@ -11,6 +11,17 @@ import warp as wp
 from ..assets.character import Character
 
 
+def per_env_zeros(shape, dtype, device, env_minor: bool = False) -> wp.array:
+    """Zeros of `shape` (envs first). Env-major by default (an env's entries contiguous); with `env_minor` the
+    env index varies fastest in memory, so the 32 envs of a warp running one thread each read one run of
+    consecutive addresses per load instead of 32 scattered ones (issue 13). Kernels index both the same way."""
+    shape = (shape,) if isinstance(shape, int) else tuple(shape)
+    if not env_minor or len(shape) == 1:
+        return wp.zeros(shape, dtype=dtype, device=device)
+    storage = wp.zeros(shape[1:] + shape[:1], dtype=dtype, device=device)
+    return storage.transpose((len(shape) - 1,) + tuple(range(len(shape) - 1)))
+
+
 def _wxyz_to_xyzw(quat) -> np.ndarray:
     return np.array([quat[1], quat[2], quat[3], quat[0]], dtype=np.float32)
 
@@ -124,15 +135,18 @@ class State:
     dof_wrench: wp.array  # (num_envs, num_links, nv) ∂(subtree RNEA wrench)/∂qd_j
 
     @classmethod
-    def zeros(cls, model: Model) -> "State":
+    def zeros(cls, model: Model, env_minor: bool = False) -> "State":
+        """At the rest pose; `env_minor`: stored as per_env_zeros says, except the per-(link, DOF) derivatives,
+        which only a thread per (env, DOF) touches (consecutive DOFs of one env are then consecutive addresses)."""
         n, c = model.num_envs, model.character
-        rest = np.tile(c.rest_q().astype(np.float32), (n, 1))
+        q = per_env_zeros((n, c.nq), float, model.device, env_minor)
+        q.assign(np.tile(c.rest_q().astype(np.float32), (n, 1)))
 
-        def zeros(shape, dtype):
-            return wp.zeros(shape, dtype=dtype, device=model.device)
+        def zeros(shape, dtype, minor=env_minor):
+            return per_env_zeros(shape, dtype, model.device, minor)
 
         return cls(
-            q=wp.array(rest, dtype=float, device=model.device),
+            q=q,
             qd=zeros((n, c.nv), float),
             link_transform=zeros((n, c.num_links), wp.transform),
             dof_anchor_world=zeros((n, max(c.num_dofs, 1)), wp.vec3),
@@ -150,8 +164,8 @@ class State:
             mass_matrix=zeros((n, c.nv, c.nv), float),
             bias_force=zeros((n, c.nv), float),
             bias_velocity_derivative=zeros((n, c.nv, c.nv), float),
-            dof_bias_acceleration=zeros((n, c.num_links, c.nv), wp.spatial_vector),
-            dof_wrench=zeros((n, c.num_links, c.nv), wp.spatial_vector),
+            dof_bias_acceleration=zeros((n, c.num_links, c.nv), wp.spatial_vector, False),
+            dof_wrench=zeros((n, c.num_links, c.nv), wp.spatial_vector, False),
         )
 
 
@@ -166,11 +180,11 @@ class Control:
     link_torque: wp.array  # (num_envs, num_links) world torque (N·m)
 
     @classmethod
-    def zeros(cls, model: Model) -> "Control":
+    def zeros(cls, model: Model, env_minor: bool = False) -> "Control":
         n, c = model.num_envs, model.character
 
         def zeros(shape, dtype):
-            return wp.zeros(shape, dtype=dtype, device=model.device)
+            return per_env_zeros(shape, dtype, model.device, env_minor)
 
         return cls(
             target=zeros((n, max(c.num_dofs, 1)), float),

@@ -23,7 +23,7 @@ from .contacts import ContactSlots
 from ..kernels import constraints
 from ..kernels import contacts as contact_kernels
 from . import pipeline
-from .model import Control, Model, State
+from .model import Control, Model, State, per_env_zeros
 from .oracle import Oracle, as_array
 from .terrain import Terrain, TerrainConfig
 
@@ -36,6 +36,12 @@ PGS_ITERATIONS = 20
 BLOCK_DIM_CUDA = 32  # threads per block on CUDA: ×2.25 over 256 at 4096 envs without contacts on an H100 (issue 13)
 BLOCK_DIM_DEFAULT = 256  # Warp's default (the only block size its CPU backend knows of)
 PGS_VARIANTS = ("thread", "block")  # Simulator(pgs=...): one thread per env, or a block of threads per env
+
+
+def _column(array: wp.array) -> wp.array:
+    """A (envs, k) array as (envs, k, 1), in its own memory order (reshape needs a contiguous one)."""
+    return wp.array(ptr=array.ptr, dtype=array.dtype, shape=array.shape + (1,), strides=array.strides + (array.strides[1],),
+                    device=array.device)
 
 
 def _assign(destination: wp.array, value):
@@ -65,6 +71,9 @@ class Simulator(Oracle):
     "thread" (one thread per env) or "block" (constraints.PGS_LANES threads per env
     share each row's residual; the same solve up to float rounding; one lane on CPU unless
     wp.config.enable_cpu_blocks was set when the simulator was built).
+    `env_minor` stores the per-env arrays that one thread per env walks through with the env index fastest
+    (model.per_env_zeros), the arrays the solve's lanes of one env share stay env-major; the same step,
+    bitwise, in another memory order (issue 13: one cache line per warp's load instead of 32).
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -74,7 +83,7 @@ class Simulator(Oracle):
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
                  max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None,
-                 pgs: str | None = None):
+                 pgs: str | None = None, env_minor: bool = False):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -106,8 +115,9 @@ class Simulator(Oracle):
         if block_dim is None:
             block_dim = BLOCK_DIM_CUDA if wp.get_device(self.device).is_cuda else BLOCK_DIM_DEFAULT
         self.block_dim = int(block_dim)
-        self.state = State.zeros(self.model)
-        self.control = Control.zeros(self.model)
+        self.env_minor = bool(env_minor)
+        self.state = State.zeros(self.model, self.env_minor)
+        self.control = Control.zeros(self.model, self.env_minor)
         n, dofs = num_envs, max(character.num_dofs, 1)
         self.contacts = contacts
         if projectiles < 0 or (projectiles and not contacts):
@@ -145,8 +155,9 @@ class Simulator(Oracle):
         self._run(self._kinematics + self._velocities)
 
     # -- memory: every buffer a step uses, allocated once
-    def _zeros(self, shape, dtype=float) -> wp.array:
-        return wp.zeros(shape, dtype=dtype, device=self.device)
+    def _zeros(self, shape, dtype=float, env_minor: bool | None = None) -> wp.array:
+        """Per-env zeros in the simulator's layout (env_minor None), or env-major (False)."""
+        return per_env_zeros(shape, dtype, self.device, self.env_minor if env_minor is None else env_minor)
 
     def _allocate_solver(self, dof_rows: int, contact_rows: int):
         """Servo, factor and constraint-row scratch; the velocity columns are the character's nv, then 6 per cube.
@@ -155,6 +166,9 @@ class Simulator(Oracle):
         n, nv, dofs, k = self.num_envs, self.character.nv, max(self.character.num_dofs, 1), self.num_projectiles
         columns = nv + 6 * k
         zeros = self._zeros
+
+        def lanes(shape, dtype=float):  # arrays the solve's lanes of one env index by row: env-major in any layout
+            return self._zeros(shape, dtype, env_minor=False)
         self.servo_torque = zeros((n, dofs))  # the explicit part τ, clamped
         self.servo_gain = zeros((n, dofs))  # g = h kp + kd: the servo torque's derivative in −qd⁺
         self.applied_torque_array = zeros((n, dofs))
@@ -162,26 +176,26 @@ class Simulator(Oracle):
         self.rhs = zeros((n, nv))
         self.factor = zeros((n, nv, nv))
         self.free_velocity = zeros((n, columns))
-        self._free_velocity_column = self.free_velocity.reshape((n, columns, 1))  # the solve works on a column
+        self._free_velocity_column = _column(self.free_velocity)  # the solve works on a column
         self.velocity = zeros((n, columns))
         self.limit_side = zeros((n, dofs), int)
-        self._velocity_column = self.velocity.reshape((n, columns, 1))
+        self._velocity_column = _column(self.velocity)
         rows = dof_rows + contact_rows
         self.row_jacobian = zeros((n, max(contact_rows, 1), columns))
         self.row_active = zeros((n, rows), int)
         self.row_reference_velocity = zeros((n, rows))
         self.row_impedance = zeros((n, rows))
         self.row_impulse = zeros((n, rows))
-        self.row_index = zeros((n, rows), int)  # the active rows, gathered once per solve, and their count
+        self.row_index = lanes((n, rows), int)  # the active rows, gathered once per solve, and their count
         self.row_count = zeros(n, int)
-        self.row_bias = zeros((n, rows))
-        self.gathered_impulse = zeros((n, rows))  # PGS works on the gathered rows' impulses
-        self.applied_impulse = zeros((n, rows))  # ... and what each applies through G (constraints.applied_impulses)
-        self.right_response = zeros((n, columns, rows))  # column a: U⁻¹ J_aᵀ of gathered row a (constraints.py)
-        self.left_response = zeros((n, columns, rows))  # ... and the nonzeros of L⁻ᵀ J_aᵀ, at left_support
-        self.left_support = zeros((n, columns, rows), int)
-        self.left_count = zeros((n, rows), int)
-        self.delassus = zeros((n, rows * rows))  # packed row_count × row_count
+        self.row_bias = lanes((n, rows))
+        self.gathered_impulse = lanes((n, rows))  # PGS works on the gathered rows' impulses
+        self.applied_impulse = lanes((n, rows))  # ... and what each applies through G (constraints.applied_impulses)
+        self.right_response = lanes((n, columns, rows))  # column a: U⁻¹ J_aᵀ of gathered row a (constraints.py)
+        self.left_response = lanes((n, columns, rows))  # ... and the nonzeros of L⁻ᵀ J_aᵀ, at left_support
+        self.left_support = lanes((n, columns, rows), int)
+        self.left_count = lanes((n, rows), int)
+        self.delassus = lanes((n, rows * rows))  # packed row_count × row_count
         self.servo_schur = zeros((n, dofs * dofs))  # K = (h Γ)⁻¹ − A_SS over the servo rows, and its LU
         self.servo_columns = zeros((n, rows * dofs))  # A_:S before condensation
         self.servo_solve = zeros((n, dofs))
@@ -191,18 +205,20 @@ class Simulator(Oracle):
         self.target_momentum = zeros(n, wp.spatial_vector)
         self.projectile_transform_array = wp.array(np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (n, k, 1)).astype(np.float32),
                                                    dtype=wp.transform, device=self.device)
-        self.projectile_velocity_array = zeros((n, 6 * k))
+        self.projectile_velocity_array = lanes((n, 6 * k))  # env-major: its torch view is reshaped per cube
         self.projectile_size, self.projectile_mass = wp.ones((n, k), dtype=float, device=self.device), wp.ones((n, k), dtype=float, device=self.device)
-        self.projectile_active_array = zeros((n, k), int)
+        self.projectile_active_array = lanes((n, k), int)
 
     def _allocate_contacts(self, max_contacts: int, self_collision: bool):
         """Collision slots and their per-slot results, and the heightfield (a flat one stands in for a plane)."""
         n, k, zeros, terrain = self.num_envs, self.num_projectiles, self._zeros, self.terrain
         self.slots = ContactSlots.from_character(self.character, self.device, self_collision, k)
         slots = self.slots.num_slots
-        # Per slot: point on body a, point on body b, normal from b to a, signed distance (ContactSlots.ranges).
-        self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3), zeros((n, slots), wp.vec3)
-        self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3), zeros((n, slots))
+        # Per slot: point on body a, point on body b, normal from b to a, signed distance (ContactSlots.ranges);
+        # env-major in any layout, as a thread per (env, slot) writes them.
+        major = {"env_minor": False}
+        self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3, **major), zeros((n, slots), wp.vec3, **major)
+        self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3, **major), zeros((n, slots), **major)
         self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
         self.contact_overflow = zeros(n, int)  # contact candidates dropped with the rows full, summed over substeps
         self.slot_impulse = zeros((n, slots), wp.vec3)

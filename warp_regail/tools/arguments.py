@@ -395,5 +395,7 @@ def add_character_commands(commands, run: dict):
     bench.add_argument("--profile", action="store_true", help="time per pipeline stage (a table, and 'profile' in --json)")
     bench.add_argument("--pgs", choices=PGS_VARIANTS, default=None,
                        help="PGS kernel: one thread per env or a block of threads per env (default: block on CUDA, thread on CPU)")
+    bench.add_argument("--env-minor", action="store_true",
+                       help="per-env arrays with the env index fastest in memory (Simulator(env_minor=True))")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=run["bench"], check=lambda args: check_device(args.device))

@@ -108,10 +108,10 @@ def fall(simulator, rng, field):
 
 def bench_physics(character, device: str | None = None, envs: int = 1, seconds: float = 2.0, timestep: float = 1.0 / 240.0,
                   substeps: int = 8, contacts: bool = False, terrain: str = "flat", block_dim: int | None = None,
-                  state: str = "standing", profile: bool = False, pgs: str | None = None) -> dict:
+                  state: str = "standing", profile: bool = False, pgs: str | None = None, env_minor: bool = False) -> dict:
     """Steady-state rates with servos at random targets and gains inside their ranges, gravity on;
     with `contacts` the character starts standing on the ground (plane, or a Perlin heightfield), or
-    with `state` "fallen" lying on it after a fall (see `fall`), servos off. `block_dim` and `pgs` are the
+    with `state` "fallen" lying on it after a fall (see `fall`), servos off. `block_dim`, `pgs` and `env_minor` are the
     Simulator's (block_dim None: its default for the device); `profile` adds "profile" (stage_profile) over a
     tenth of the timed steps."""
     if isinstance(character, str):
@@ -122,7 +122,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         raise ValueError("the fallen state needs contacts")
     field = Terrain(TerrainConfig(kind="perlin"), envs, device) if contacts and terrain == "perlin" else None
     simulator = Simulator(character, envs, device=device, timestep=timestep, substeps=substeps, contacts=contacts, terrain=field,
-                          block_dim=block_dim, pgs=pgs)
+                          block_dim=block_dim, pgs=pgs, env_minor=env_minor)
     rng = np.random.default_rng(0)
     if state == "fallen":
         fall(simulator, rng, field)
@@ -156,6 +156,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         "envs": envs,
         "block_dim": simulator.block_dim,
         "pgs": simulator.pgs,
+        "env_minor": simulator.env_minor,
         "timestep_s": timestep,
         "substeps": substeps,
         "control_steps": steps,
@@ -187,11 +188,12 @@ def main():
     parser.add_argument("--state", choices=["standing", "fallen"], default="standing")
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--pgs", choices=PGS_VARIANTS, default=None)
+    parser.add_argument("--env-minor", action="store_true")
     args = parser.parse_args()
     for envs in args.envs:
         result = bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts or args.state == "fallen",
                                terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile,
-                               pgs=args.pgs)
+                               pgs=args.pgs, env_minor=args.env_minor)
         if args.profile:
             print(profile_table(result["profile"]))
         print(json.dumps(result))
