@@ -17,6 +17,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .terrain import terrain_height_normal
+from .threads import env_element
 
 SHAPE_SPHERE = 0
 SHAPE_CAPSULE = 1
@@ -54,13 +55,14 @@ def ground_contacts(
     heights: wp.array2d(dtype=float),
     cell: float,
     terrain_offset: wp.array(dtype=wp.vec2),
+    env_fastest: int,
     # outputs (num_envs, num_slots); ground slots come first
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
     contact_normal: wp.array2d(dtype=wp.vec3),
     contact_distance: wp.array2d(dtype=float),
 ):
-    env, slot = wp.tid()
+    env, slot = env_element(wp.tid(), link_transform.shape[0], slot_link.shape[0], env_fastest)
     centre = wp.transform_point(link_transform[env, slot_link[slot]], slot_point[slot])
     point, normal, distance = terrain_contact(centre, slot_radius[slot], use_heightfield, plane_normal, plane_offset, heights,
                                               cell, terrain_offset[env])
@@ -199,6 +201,7 @@ def pair_contacts(
     shape_size: wp.array(dtype=wp.vec3),
     first_slot: int,
     cutoff: float,
+    env_fastest: int,
     # outputs (num_envs, num_slots), pair p in slot first_slot + p
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
@@ -208,7 +211,7 @@ def pair_contacts(
     """A self pair's closest points and signed distance. Pairs whose bounding spheres are more than `cutoff`
     apart (most pairs, most of the time) get that gap instead, a lower bound of their distance, with the
     spheres' centres as points: the contact rows only look at slots nearer than their reach."""
-    env, pair = wp.tid()
+    env, pair = env_element(wp.tid(), link_transform.shape[0], pair_link_a.shape[0], env_fastest)
     frame_a = link_transform[env, pair_link_a[pair]]
     frame_b = wp.transform_multiply(link_transform[env, pair_link_b[pair]], shape_transform[pair])
     p0 = wp.transform_point(frame_a, segment_start[pair])
@@ -257,6 +260,7 @@ def projectile_contacts(
     cell: float,
     terrain_offset: wp.array(dtype=wp.vec2),
     first_slot: int,
+    env_fastest: int,
     # outputs (num_envs, num_slots), entry e of cube k in slot first_slot + k * entries + e
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
@@ -264,7 +268,9 @@ def projectile_contacts(
     contact_distance: wp.array2d(dtype=float),
 ):
     """The slot table's entry e for cube k; `corner` holds ±1 per axis, scaled by the cube's half size."""
-    env, cube, entry = wp.tid()
+    entries = slot_kind.shape[0]
+    env, element = env_element(wp.tid(), link_transform.shape[0], projectile_active.shape[1] * entries, env_fastest)
+    cube, entry = element // entries, element % entries
     slot = first_slot + cube * slot_kind.shape[0] + entry
     frame = projectile_transform[env, cube]
     half = 0.5 * projectile_size[env, cube]
@@ -297,10 +303,11 @@ def projectile_contacts(
 @wp.kernel
 def track_deepest(
     slot_distance: wp.array2d(dtype=float),
+    env_fastest: int,
     # in/out: per slot, the least distance since the tracker was last cleared
     slot_deepest: wp.array2d(dtype=float),
 ):
-    env, slot = wp.tid()
+    env, slot = env_element(wp.tid(), slot_distance.shape[0], slot_distance.shape[1], env_fastest)
     distance = slot_distance[env, slot]
     if not (distance >= slot_deepest[env, slot]):  # a NaN distance is kept too (wp.min would drop it)
         slot_deepest[env, slot] = distance

@@ -23,6 +23,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .spatial import force_cross, hinge_motion, inertia_times, motion_cross
+from .threads import env_element
 
 
 @wp.func
@@ -70,11 +71,12 @@ def spatial_inertias(
     link_mass: wp.array(dtype=float),
     link_com: wp.array(dtype=wp.vec3),
     link_inertia: wp.array(dtype=wp.mat33),
+    env_fastest: int,
     # outputs
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
 ):
-    env, link = wp.tid()
+    env, link = env_element(wp.tid(), link_transform.shape[0], link_transform.shape[1], env_fastest)
     pose = link_transform[env, link]
     rot = wp.quat_to_matrix(wp.transform_get_rotation(pose))
     com = wp.transform_point(pose, link_com[link]) - wp.transform_get_translation(link_transform[env, 0])
@@ -202,12 +204,13 @@ def mass_matrix(
     composite_mass: wp.array2d(dtype=float),
     composite_moment: wp.array2d(dtype=wp.vec3),
     composite_inertia: wp.array2d(dtype=wp.mat33),
+    env_fastest: int,
     # output
     H: wp.array3d(dtype=float),
 ):
     """Column j of the CRBA mass matrix, one thread per (env, j): H[i, j] = S_iᵀ I_subtree S_j with the
     subtree of the deeper of the two DOFs, where one DOF is the other's or an ancestor's; all others are zero."""
-    env, j = wp.tid()
+    env, j = env_element(wp.tid(), H.shape[0], H.shape[1], env_fastest)
     owner = dof_link(j, link_dof_start, link_dof_count)
     own = j - dof_column(owner, 0, link_dof_start)
     motion = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
@@ -243,6 +246,7 @@ def stable_pd(
     dof_spring_stiffness: wp.array(dtype=float),
     dof_spring_ref: wp.array(dtype=float),
     h: float,
+    env_fastest: int,
     # outputs
     servo_torque: wp.array2d(dtype=float),
     servo_gain: wp.array2d(dtype=float),
@@ -256,7 +260,7 @@ def stable_pd(
     (servo_limits.servo_rows), since the implicit part alone passes it many times over under impacts.
     Passive joint forces are MuJoCo's qfrc_passive: damping −d qd and the spring −k (q − q_ref), the spring
     stable like the servo (on q + h qd, h² k in H~), the damping implicit (h d in H~)."""
-    env, column = wp.tid()
+    env, column = env_element(wp.tid(), qd.shape[0], qd.shape[1], env_fastest)
     if column < 6:
         inertia_diagonal[env, column] = 0.0
         rhs[env, column] = -bias_force[env, column]
@@ -297,12 +301,13 @@ def applied_servo_torque(
     row_active: wp.array2d(dtype=int),
     row_impulse: wp.array2d(dtype=float),
     h: float,
+    env_fastest: int,
     # output
     applied_torque: wp.array2d(dtype=float),
 ):
     """The servo torque the step applied: τ − g (qd⁺ − qd), or its servo row's impulse / h where it acted
     through one (servo rows follow the limit rows, one per DOF; servo_limits.servo_condensation)."""
-    env, i = wp.tid()
+    env, i = env_element(wp.tid(), applied_torque.shape[0], applied_torque.shape[1], env_fastest)
     r = servo_gain.shape[1] + i
     if row_active[env, r] != 0:
         applied_torque[env, i] = row_impulse[env, r] / h
@@ -323,6 +328,7 @@ def bias_velocity_derivative(
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
     link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
+    env_fastest: int,
     # scratch and output
     dof_bias_acceleration: wp.array3d(dtype=wp.spatial_vector),
     dof_wrench: wp.array3d(dtype=wp.spatial_vector),
@@ -331,7 +337,7 @@ def bias_velocity_derivative(
     """Column j of D = ∂C/∂qd by forward-mode RNEA in qd_j (MuJoCo's mjd_rne_vel), one thread per (env, j):
     a link's velocity depends on the DOFs of its ancestors and itself only, ∂V_i/∂qd_j = S_j, so only the
     subtree of j's link carries ∂A_i/∂qd_j and ∂f_i/∂qd_j; their subtree sums give D[c, j] = S_c · Σ ∂f/∂qd_j."""
-    env, j = wp.tid()
+    env, j = env_element(wp.tid(), D.shape[0], D.shape[1], env_fastest)
     num_links = link_parent.shape[0]
     owner = dof_link(j, link_dof_start, link_dof_count)
     own = j - dof_column(owner, 0, link_dof_start)  # j is the own-th DOF of its link

@@ -136,14 +136,13 @@ class State:
 
     @classmethod
     def zeros(cls, model: Model, env_minor: bool = False) -> "State":
-        """At the rest pose; `env_minor`: stored as per_env_zeros says, except the per-(link, DOF) derivatives,
-        which only a thread per (env, DOF) touches (consecutive DOFs of one env are then consecutive addresses)."""
+        """At the rest pose; `env_minor`: stored as per_env_zeros says."""
         n, c = model.num_envs, model.character
         q = per_env_zeros((n, c.nq), float, model.device, env_minor)
         q.assign(np.tile(c.rest_q().astype(np.float32), (n, 1)))
 
-        def zeros(shape, dtype, minor=env_minor):
-            return per_env_zeros(shape, dtype, model.device, minor)
+        def zeros(shape, dtype):
+            return per_env_zeros(shape, dtype, model.device, env_minor)
 
         return cls(
             q=q,
@@ -164,8 +163,8 @@ class State:
             mass_matrix=zeros((n, c.nv, c.nv), float),
             bias_force=zeros((n, c.nv), float),
             bias_velocity_derivative=zeros((n, c.nv, c.nv), float),
-            dof_bias_acceleration=zeros((n, c.num_links, c.nv), wp.spatial_vector, False),
-            dof_wrench=zeros((n, c.num_links, c.nv), wp.spatial_vector, False),
+            dof_bias_acceleration=zeros((n, c.num_links, c.nv), wp.spatial_vector),
+            dof_wrench=zeros((n, c.num_links, c.nv), wp.spatial_vector),
         )
 
 

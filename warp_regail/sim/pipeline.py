@@ -33,6 +33,12 @@ def launch(sim, kernel, dim, inputs, outputs=()):
                      block_dim=sim.block_dim)
 
 
+def launch_elements(sim, kernel, count, inputs, outputs=()):
+    """A kernel of a thread per (env, element), `count` elements per env, in the thread order of the simulator's
+    memory layout (kernels/threads.py: env-fastest for env-minor arrays); its last input is that order."""
+    return launch(sim, kernel, sim.num_envs * count, list(inputs) + [int(sim.env_minor)], outputs)
+
+
 def launch_pgs(sim, inputs, outputs):
     """The solve's PGS: one thread per env (sim.pgs "thread"), or one block of constraints.PGS_LANES threads per
     env ("block"), whose kernel is built for the row capacity."""
@@ -50,7 +56,7 @@ def record_kinematics(sim) -> list:
         launch(sim, kinematics_kernels.forward_kinematics, n,
                [s.q, m.link_parent, m.link_pos, m.link_rot, m.dof_anchor, m.link_dof_start, m.link_dof_count, m.dof_axis],
                [s.link_transform, s.dof_anchor_world, s.dof_axis_world]),
-        launch(sim, dynamics.spatial_inertias, (n, m.num_links),
+        launch_elements(sim, dynamics.spatial_inertias, m.num_links,
                [s.link_transform, m.link_mass, m.link_com, m.link_inertia], [s.link_moment, s.link_rot_inertia]),
     ]
 
@@ -63,13 +69,13 @@ def record_dynamics(sim) -> list:
                [s.qd, sim.gravity, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
                s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, c.link_force, c.link_torque],
                [s.link_spatial_velocity, s.link_bias_acceleration, s.link_wrench, s.bias_force]),
-        launch(sim, dynamics.bias_velocity_derivative, (n, sim.character.nv),
+        launch_elements(sim, dynamics.bias_velocity_derivative, sim.character.nv,
                [s.qd, m.link_parent, m.link_dof_start, m.link_dof_count, m.link_mass, s.link_transform,
                s.dof_anchor_world, s.dof_axis_world, s.link_moment, s.link_rot_inertia, s.link_spatial_velocity],
                [s.dof_bias_acceleration, s.dof_wrench, s.bias_velocity_derivative]),
         launch(sim, dynamics.composite_inertias, n, [m.link_parent, m.link_mass, s.link_moment, s.link_rot_inertia],
                [s.composite_mass, s.composite_moment, s.composite_inertia]),
-        launch(sim, dynamics.mass_matrix, (n, sim.character.nv),
+        launch_elements(sim, dynamics.mass_matrix, sim.character.nv,
                [m.link_parent, m.link_dof_start, m.link_dof_count, m.dof_armature, s.link_transform, s.dof_anchor_world,
                s.dof_axis_world, s.composite_mass, s.composite_moment, s.composite_inertia],
                [s.mass_matrix]),
@@ -86,7 +92,7 @@ def record_substep(sim) -> list:
                                c.link_force, c.link_torque],
                                [sim.target_momentum]))
     launches += [
-        launch(sim, dynamics.stable_pd, (n, sim.character.nv),
+        launch_elements(sim, dynamics.stable_pd, sim.character.nv,
                [s.q, s.qd, s.bias_force, c.target, c.stiffness, c.damping, m.dof_stiffness_max, m.dof_damping_max,
                m.dof_torque_limit, m.dof_damping, m.dof_spring_stiffness, m.dof_spring_ref, h],
                [sim.servo_torque, sim.servo_gain, sim.inertia_diagonal, sim.rhs]),
@@ -107,7 +113,7 @@ def record_substep(sim) -> list:
         launches += record_solve(sim)
         velocity = sim.velocity
     if servos:
-        launches.append(launch(sim, dynamics.applied_servo_torque, (n, sim.character.num_dofs),
+        launches.append(launch_elements(sim, dynamics.applied_servo_torque, sim.character.num_dofs,
                                [s.qd, velocity, sim.servo_torque, sim.servo_gain, sim.row_active, sim.row_impulse, h],
                                [sim.applied_torque_array]))
     if sim.contacts:
@@ -204,17 +210,17 @@ def record_collision(sim) -> list:
     s, n, sl = sim.state, sim.num_envs, sim.slots
     use_heightfield, heights, cell, offsets = sim._heightfield
     slot_outputs = [sim.slot_point_a, sim.slot_point_b, sim.slot_normal, sim.slot_distance]
-    launches = [launch(sim, contact_kernels.ground_contacts, (n, sl.num_ground),
+    launches = [launch_elements(sim, contact_kernels.ground_contacts, sl.num_ground,
                        [s.link_transform, sl.ground_link, sl.ground_point, sl.ground_radius, use_heightfield,
                        sim.ground_normal, sim.ground_offset, heights, cell, offsets], slot_outputs)]
     if sl.num_pairs:
-        launches.append(launch(sim, contact_kernels.pair_contacts, (n, sl.num_pairs),
+        launches.append(launch_elements(sim, contact_kernels.pair_contacts, sl.num_pairs,
                                [s.link_transform, sl.pair_link_a, sl.pair_link_b, sl.segment_start, sl.segment_end,
                                sl.segment_radius, sl.shape_kind, sl.shape_transform, sl.shape_size, sl.ranges["self"].start,
                                contact_reach(sim)],
                                slot_outputs))
     if sim.num_projectiles:
-        launches.append(launch(sim, contact_kernels.projectile_contacts, (n, sim.num_projectiles, sl.projectile_entries),
+        launches.append(launch_elements(sim, contact_kernels.projectile_contacts, sim.num_projectiles * sl.projectile_entries,
                                [s.link_transform, sim.projectile_transform_array, sim.projectile_size,
                                sim.projectile_active_array, sl.projectile_kind, sl.projectile_link, sl.projectile_corner,
                                sl.projectile_segment_start, sl.projectile_segment_end, sl.projectile_segment_radius,
@@ -238,7 +244,7 @@ def record_contacts(sim) -> list:
                   [sim.contact_slot, sim.contact_count, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
                   sim.row_impedance, sim.row_impulse, sim.contact_overflow])
     # Every substep's distances enter the running minimum: a control step's last pose alone misses most.
-    deepest = launch(sim, contact_kernels.track_deepest, sim.slot_distance.shape, [sim.slot_distance], [sim.slot_deepest])
+    deepest = launch_elements(sim, contact_kernels.track_deepest, sim.slot_distance.shape[1], [sim.slot_distance], [sim.slot_deepest])
     return record_collision(sim) + [deepest, rows]
 
 

@@ -71,9 +71,10 @@ class Simulator(Oracle):
     "thread" (one thread per env) or "block" (constraints.PGS_LANES threads per env
     share each row's residual; the same solve up to float rounding; one lane on CPU unless
     wp.config.enable_cpu_blocks was set when the simulator was built).
-    `env_minor` stores the per-env arrays that one thread per env walks through with the env index fastest
-    (model.per_env_zeros), the arrays the solve's lanes of one env share stay env-major; the same step,
-    bitwise, in another memory order (issue 13: one cache line per warp's load instead of 32).
+    `env_minor` stores the per-env arrays with the env index fastest (model.per_env_zeros) and runs the kernels
+    of a thread per (env, element) env-fastest (kernels/threads.py); the arrays the solve's lanes of one env
+    index by row stay env-major. The same step, bitwise, in another memory order (issue 13: a warp of one
+    thread per env then loads one run of consecutive addresses instead of 32 scattered ones).
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -214,15 +215,14 @@ class Simulator(Oracle):
         n, k, zeros, terrain = self.num_envs, self.num_projectiles, self._zeros, self.terrain
         self.slots = ContactSlots.from_character(self.character, self.device, self_collision, k)
         slots = self.slots.num_slots
-        # Per slot: point on body a, point on body b, normal from b to a, signed distance (ContactSlots.ranges);
-        # env-major in any layout, as a thread per (env, slot) writes them.
-        major = {"env_minor": False}
-        self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3, **major), zeros((n, slots), wp.vec3, **major)
-        self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3, **major), zeros((n, slots), **major)
+        # Per slot: point on body a, point on body b, normal from b to a, signed distance (ContactSlots.ranges).
+        self.slot_point_a, self.slot_point_b = zeros((n, slots), wp.vec3), zeros((n, slots), wp.vec3)
+        self.slot_normal, self.slot_distance = zeros((n, slots), wp.vec3), zeros((n, slots))
         self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
         self.contact_overflow = zeros(n, int)  # contact candidates dropped with the rows full, summed over substeps
         self.slot_impulse = zeros((n, slots), wp.vec3)
-        self.slot_deepest = wp.full((n, slots), contact_kernels.FAR, dtype=float, device=self.device)
+        self.slot_deepest = zeros((n, slots))
+        self.slot_deepest.fill_(contact_kernels.FAR)
         flat = terrain or Terrain(TerrainConfig(kind="flat", size_m=1.0, cell_m=0.5), n, self.device)
         self._heightfield = (int(terrain is not None), flat.heights, flat.cell, flat.offsets)
 
