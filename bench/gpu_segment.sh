@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # One GPU call of the walk's training, run as `bash .device/run.sh bash bench/gpu_segment.sh SECONDS [PROFILE]`
 # with carry [".device/run.sh", "gpu_runs/walk"] (the latter once a segment has come back). PROFILE=1 first
-# times the physics with each PGS kernel at 4096 and 16384 envs (a new run with PGS=auto takes the faster;
+# times the physics with each PGS kernel and memory order at 4096 and 16384 envs (a new run with PGS=auto takes the fastest;
 # this also fills the kernel cache), then the env step at 4096 envs (bench/step_profile.py). Then it trains
 # for SECONDS (SIGINT: the iteration ends, the checkpoint is written), resuming gpu_runs/walk where it
 # exists, and returns the run's checkpoint parts (each under 16 MB), config.yaml and metrics.jsonl under
 # $OUT/walk: copy them to gpu_runs/walk for the next call.
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
-# PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower; OVERRIDES (default
+# PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower (with PROFILE=1 and PGS
+# auto, the fastest of the timed PGS kernels and memory orders); ENV_MINOR (default false) its env.env_minor; OVERRIDES (default
 # none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15"; CONFIG (default
 # train.py's) the new run's config file, e.g. one with stages.
 set -uo pipefail
@@ -18,6 +19,7 @@ run=gpu_runs/walk
 device=${DEVICE:-cuda}
 envs=${ENVS:-4096}
 pgs=${PGS:-auto}
+env_minor=${ENV_MINOR:-false}
 config=(${CONFIG:+--config "$CONFIG"})
 read -ra overrides <<< "${OVERRIDES:-}"
 mkdir -p "$out/walk"
@@ -25,19 +27,24 @@ export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null | tee "$out/gpu.txt"
 
 if [ "$profile" = 1 ]; then
-  for kernel in block thread; do  # the first also compiles the physics kernels
-    timeout 150 python3 train.py bench physics --device cuda --envs 4096 16384 --contacts --seconds 1 --pgs "$kernel" \
+  for variant in "--pgs block" "--pgs block --env-minor" "--pgs thread"; do  # the first also compiles the kernels
+    timeout 150 python3 train.py bench physics --device cuda --envs 4096 16384 --contacts --seconds 1 $variant \
       --json | grep '^{' >> "$out/pgs.txt"
   done
   fastest=$(python3 - "$out/pgs.txt" <<'PY'
 import json, sys
 runs = [run for line in open(sys.argv[1]) for run in json.loads(line)["runs"].values()]
 for run in runs:
-    print(run["pgs"], run["envs"], round(run["env_substeps_per_s"]), "substeps/s", file=sys.stderr)
-print(max((run for run in runs if run["envs"] == 4096), key=lambda run: run["env_substeps_per_s"])["pgs"])
+    print(run["pgs"], "env-minor" if run["env_minor"] else "env-major", run["envs"], round(run["env_substeps_per_s"]),
+          "substeps/s", file=sys.stderr)
+best = max((run for run in runs if run["envs"] == 4096), key=lambda run: run["env_substeps_per_s"])
+print(best["pgs"], str(best["env_minor"]).lower())
 PY
   )
-  [ "$pgs" = auto ] && [ -n "$fastest" ] && pgs=$fastest && echo "PGS for a new run: $pgs (faster at 4096 envs)"
+  if [ "$pgs" = auto ] && [ -n "$fastest" ]; then
+    read -r pgs env_minor <<< "$fastest"
+    echo "for a new run: env.pgs=$pgs env.env_minor=$env_minor (the fastest at 4096 envs)"
+  fi
   timeout 120 python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
   grep -A6 "ms per control step" "$out/step_profile.txt"
 fi
@@ -46,7 +53,7 @@ if [ -f "$run/checkpoint.pt" ]; then
   chmod -R u+w "$run"  # files that came back through the device tool are read-only
   start=(--resume "$run")
 else
-  start=("${config[@]}" --envs "$envs" --run-dir "$run" "env.pgs=$pgs" "${overrides[@]}")
+  start=("${config[@]}" --envs "$envs" --run-dir "$run" "env.pgs=$pgs" "env.env_minor=$env_minor" "${overrides[@]}")
 fi
 timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > "$out/train.log" 2>&1
 cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"
