@@ -37,7 +37,15 @@ for row in map(json.loads, open(sys.argv[1])):
     print({k: round(row[k], 3) for k in ("iteration", "samples_per_s", "simulation_s", "learner_s", "episode_seconds") if k in row})
 PY
 
-timeout $((seconds / 3 + 10)) python3 -m bench.compare --engines warp-regail mujoco_warp warp-regail-before \
+# ours in the faster memory order of the standing runs at 4096 envs above
+order=$(python3 - "$out/pgs.txt" <<'PY'
+import json, sys
+runs = [run for line in open(sys.argv[1]) for run in json.loads(line)["runs"].values()
+        if run["envs"] == 4096 and run["state"] == "standing" and run["pgs"] == "block"]
+print("--env-minor" if runs and max(runs, key=lambda run: run["env_substeps_per_s"])["env_minor"] else "")
+PY
+)
+timeout $((seconds / 3 + 10)) python3 -m bench.compare --engines warp-regail mujoco_warp warp-regail-before $order \
   --before .before --before-commit 50fd47a --commit "$commit" \
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 3))
 
