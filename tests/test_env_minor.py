@@ -19,10 +19,10 @@ def test_per_env_zeros_puts_the_env_index_fastest(device):
     assert per_env_zeros((5, 3), float, device).strides == (12, 4)
 
 
-@pytest.mark.parametrize("name", ["humanoid", "quadruped"])
-def test_env_minor_steps_bitwise_as_env_major(device, name):
+@pytest.mark.parametrize("name, pgs", [("humanoid", "thread"), ("quadruped", "thread"), ("humanoid", "block")])
+def test_env_minor_steps_bitwise_as_env_major(device, name, pgs):
     """Random poses dropped on Perlin ground at random targets and full gains (servo and joint-limit rows), a cube
-    thrown at each character's torso: after five control steps q, qd, the applied torques, the constraint impulses
+    thrown at each character's torso, with either PGS kernel: after five control steps q, qd, the applied torques, the constraint impulses
     and the contacts are the same bits in both layouts, and every env touched the ground."""
     character = load_character(name)
     envs, rng = 3, np.random.default_rng(1)
@@ -33,7 +33,8 @@ def test_env_minor_steps_bitwise_as_env_major(device, name):
     results = []
     for env_minor in (False, True):
         terrain = Terrain(TerrainConfig(kind="perlin"), envs, device)
-        sim = Simulator(character, envs, device, contacts=True, terrain=terrain, projectiles=1, env_minor=env_minor)
+        sim = Simulator(character, envs, device, contacts=True, terrain=terrain, projectiles=1, pgs=pgs,
+                        env_minor=env_minor)
         assert (sim.state.qd.strides[0] == 4) == env_minor and (sim.row_active.strides[0] == 4) == env_minor
         q_start = q.copy()
         q_start[:, 2] += terrain.surface(q_start[:, :3])[0]
