@@ -159,14 +159,6 @@ def dof_link(j: int, link_dof_start: wp.array(dtype=int), link_dof_count: wp.arr
     return -1
 
 
-@wp.func
-def ancestor_or_self(ancestor: int, link: int, link_parent: wp.array(dtype=int)):
-    i = link
-    while i > ancestor:  # parents come before their children
-        i = link_parent[i]
-    return i == ancestor
-
-
 @wp.kernel
 def composite_inertias(
     link_parent: wp.array(dtype=int),
@@ -195,6 +187,7 @@ def composite_inertias(
 @wp.kernel
 def mass_matrix(
     link_parent: wp.array(dtype=int),
+    link_subtree_end: wp.array(dtype=int),
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     dof_armature: wp.array(dtype=float),
@@ -209,26 +202,29 @@ def mass_matrix(
     H: wp.array3d(dtype=float),
 ):
     """Column j of the CRBA mass matrix, one thread per (env, j): H[i, j] = S_iᵀ I_subtree S_j with the
-    subtree of the deeper of the two DOFs, where one DOF is the other's or an ancestor's; all others are zero."""
+    subtree of the deeper of the two DOFs, where one DOF is the other's or an ancestor's. Only those entries
+    are written: the others are structurally zero and stay as allocated."""
     env, j = env_element(wp.tid(), H.shape[0], H.shape[1], env_fastest)
     owner = dof_link(j, link_dof_start, link_dof_count)
     own = j - dof_column(owner, 0, link_dof_start)
     motion = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
     force = inertia_times(composite_mass[env, owner], composite_moment[env, owner], composite_inertia[env, owner], motion)
-    for link in range(link_parent.shape[0]):
-        above = ancestor_or_self(link, owner, link_parent)
-        below = ancestor_or_self(owner, link, link_parent)
+    link = owner
+    while link >= 0:  # rows at and above j: j's link up to j, then its ancestors
         for a in range(dof_count(link, link_dof_count)):
-            row = dof_column(link, a, link_dof_start)
-            value = float(0.0)
-            if above and (link != owner or a <= own):
+            if link != owner or a <= own:
+                row = dof_column(link, a, link_dof_start)
                 value = wp.dot(dof_motion(env, link, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world), force)
-            elif below:
+                if row == j and j >= 6:
+                    value += dof_armature[j - 6]
+                H[env, row, j] = value
+        link = link_parent[link]
+    for link in range(owner, link_subtree_end[owner]):  # rows below j: j's link after j, then its subtree
+        for a in range(dof_count(link, link_dof_count)):
+            if link != owner or a > own:
                 other = dof_motion(env, link, a, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                value = wp.dot(motion, inertia_times(composite_mass[env, link], composite_moment[env, link], composite_inertia[env, link], other))
-            if row == j and j >= 6:
-                value += dof_armature[j - 6]
-            H[env, row, j] = value
+                H[env, dof_column(link, a, link_dof_start), j] = wp.dot(
+                    motion, inertia_times(composite_mass[env, link], composite_moment[env, link], composite_inertia[env, link], other))
 
 
 @wp.kernel
@@ -319,6 +315,7 @@ def applied_servo_torque(
 def bias_velocity_derivative(
     qd: wp.array2d(dtype=float),
     link_parent: wp.array(dtype=int),
+    link_subtree_end: wp.array(dtype=int),
     link_dof_start: wp.array(dtype=int),
     link_dof_count: wp.array(dtype=int),
     link_mass: wp.array(dtype=float),
@@ -336,53 +333,61 @@ def bias_velocity_derivative(
 ):
     """Column j of D = ∂C/∂qd by forward-mode RNEA in qd_j (MuJoCo's mjd_rne_vel), one thread per (env, j):
     a link's velocity depends on the DOFs of its ancestors and itself only, ∂V_i/∂qd_j = S_j, so only the
-    subtree of j's link carries ∂A_i/∂qd_j and ∂f_i/∂qd_j; their subtree sums give D[c, j] = S_c · Σ ∂f/∂qd_j."""
+    subtree of j's link carries ∂A_i/∂qd_j and ∂f_i/∂qd_j; their subtree sums give D[c, j] = S_c · Σ ∂f/∂qd_j, for
+    c in that subtree or above it (every ancestor of j's link carries the whole subtree's sum); the other entries
+    are structurally zero and stay as allocated."""
     env, j = env_element(wp.tid(), D.shape[0], D.shape[1], env_fastest)
-    num_links = link_parent.shape[0]
     owner = dof_link(j, link_dof_start, link_dof_count)
     own = j - dof_column(owner, 0, link_dof_start)  # j is the own-th DOF of its link
     carried = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-    for link in range(num_links):
+    end = link_subtree_end[owner]
+    for link in range(owner, end):
         acceleration = wp.spatial_vector()
-        wrench = wp.spatial_vector()
-        if ancestor_or_self(owner, link, link_parent):
-            if link == 0:
-                # Root: the rotations' bias (0, v) ×ₘ S_k qd_k depends on the translation rates and on qd_k.
-                if j < 3:
-                    for k in range(3, 6):
-                        motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                        acceleration += motion_cross(carried, motion * qd[env, k])
-                else:
-                    linear = wp.spatial_vector(wp.vec3(0.0), wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2]))
-                    acceleration += motion_cross(linear, carried)
+        if link == 0:
+            # Root: the rotations' bias (0, v) ×ₘ S_k qd_k depends on the translation rates and on qd_k.
+            if j < 3:
+                for k in range(3, 6):
+                    motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+                    acceleration += motion_cross(carried, motion * qd[env, k])
             else:
+                linear = wp.spatial_vector(wp.vec3(0.0), wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2]))
+                acceleration += motion_cross(linear, carried)
+        else:
+            if link != owner:  # j's link starts from zero: its parent's motion does not depend on qd_j
                 acceleration = dof_bias_acceleration[env, link_parent[link], j]
-                velocity = link_spatial_velocity[env, link_parent[link]]
-                for k in range(link_dof_count[link]):
-                    motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
-                    joint = motion * qd[env, dof_column(link, k, link_dof_start)]
-                    # A += V_before ×ₘ S_k qd_k, and V_before = Σ S_j qd_j over the ancestors' DOFs and this joint's j < k.
-                    if owner != link or own < k:
-                        acceleration += motion_cross(carried, joint)
-                    if owner == link and own == k:
-                        acceleration += motion_cross(velocity, motion)
-                    velocity += joint
-            mass = link_mass[link]
-            moment = link_moment[env, link]
-            rot_inertia = link_rot_inertia[env, link]
-            velocity = link_spatial_velocity[env, link]
-            wrench = (inertia_times(mass, moment, rot_inertia, acceleration)
-                      + force_cross(carried, inertia_times(mass, moment, rot_inertia, velocity))
-                      + force_cross(velocity, inertia_times(mass, moment, rot_inertia, carried)))
+            velocity = link_spatial_velocity[env, link_parent[link]]
+            for k in range(link_dof_count[link]):
+                motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+                joint = motion * qd[env, dof_column(link, k, link_dof_start)]
+                # A += V_before ×ₘ S_k qd_k, and V_before = Σ S_j qd_j over the ancestors' DOFs and this joint's j < k.
+                if owner != link or own < k:
+                    acceleration += motion_cross(carried, joint)
+                if owner == link and own == k:
+                    acceleration += motion_cross(velocity, motion)
+                velocity += joint
+        mass = link_mass[link]
+        moment = link_moment[env, link]
+        rot_inertia = link_rot_inertia[env, link]
+        velocity = link_spatial_velocity[env, link]
+        wrench = (inertia_times(mass, moment, rot_inertia, acceleration)
+                  + force_cross(carried, inertia_times(mass, moment, rot_inertia, velocity))
+                  + force_cross(velocity, inertia_times(mass, moment, rot_inertia, carried)))
         dof_bias_acceleration[env, link, j] = acceleration
         dof_wrench[env, link, j] = wrench
-    for link in range(num_links - 1, 0, -1):
+    for link in range(end - 1, owner, -1):
         parent = link_parent[link]
         dof_wrench[env, parent, j] = dof_wrench[env, parent, j] + dof_wrench[env, link, j]
-    for link in range(num_links):
+    for link in range(owner, end):
         for k in range(dof_count(link, link_dof_count)):
             motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
             D[env, dof_column(link, k, link_dof_start), j] = wp.dot(motion, dof_wrench[env, link, j])
+    subtree = dof_wrench[env, owner, j]
+    link = link_parent[owner]
+    while link >= 0:
+        for k in range(dof_count(link, link_dof_count)):
+            motion = dof_motion(env, link, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+            D[env, dof_column(link, k, link_dof_start), j] = wp.dot(motion, subtree)
+        link = link_parent[link]
 
 
 @wp.func

@@ -7,6 +7,7 @@ import pytest
 
 from conftest import CHARACTERS, FEATURES, random_state
 from warp_regail import load_character
+from warp_regail.sim.model import subtree_ends
 from warp_regail.sim.simulator import Simulator
 
 STATES = 6
@@ -210,3 +211,28 @@ def test_stable_pd_substep_matches_numpy_reference(setup):
         assert np.abs(ours.qd.cpu().numpy()[i] - velocity).max() <= 1e-4 * max(1.0, np.abs(velocity).max())
         assert np.abs(ours.q.cpu().numpy()[i] - position).max() <= 1e-5
     assert clamped > 0  # the test means something: some servos end at their limits
+
+
+@pytest.mark.parametrize("name", CHARACTERS + [FEATURES], ids=lambda name: name.rsplit("/", 1)[-1])
+def test_subtree_ranges_hold_exactly_each_links_descendants(name):
+    """The dynamics kernels visit a link's subtree as the index range [link, link_subtree_end[link])."""
+    character = load_character(name)
+    parents = [link.parent for link in character.links]
+    ends = subtree_ends(np.array(parents, dtype=np.int32), character.name)
+
+    def descends_from(link, ancestor):
+        while link > ancestor:
+            link = parents[link]
+        return link == ancestor
+
+    for link in range(len(parents)):
+        below = {other for other in range(len(parents)) if descends_from(other, link)}
+        assert below == set(range(link, ends[link])), character.links[link].name
+
+
+def test_links_out_of_depth_first_order_are_refused():
+    # link 3 is a child of link 1, but link 2 (a child of the root) sits between them
+    with pytest.raises(ValueError, match="depth-first"):
+        subtree_ends(np.array([-1, 0, 0, 1], dtype=np.int32), "shuffled")
+    with pytest.raises(ValueError, match="does not come before"):
+        subtree_ends(np.array([-1, 2, 0], dtype=np.int32), "child first")

@@ -22,6 +22,21 @@ def per_env_zeros(shape, dtype, device, env_minor: bool = False) -> wp.array:
     return storage.transpose((len(shape) - 1,) + tuple(range(len(shape) - 1)))
 
 
+def subtree_ends(parents: np.ndarray, name: str) -> np.ndarray:
+    """One past the last link of each link's subtree, whose links must follow it (depth-first order, as an MJCF
+    file's nesting gives): the dynamics kernels visit a subtree as one range of link indices."""
+    size = np.ones(len(parents), dtype=np.int32)
+    for link in range(len(parents) - 1, 0, -1):
+        if not 0 <= parents[link] < link:
+            raise ValueError(f"{name}: link {link}'s parent {parents[link]} does not come before it")
+        size[parents[link]] += size[link]
+    ends = np.arange(len(parents), dtype=np.int32) + size
+    for link in range(1, len(parents)):
+        if ends[link] > ends[parents[link]]:
+            raise ValueError(f"{name}: links are not in depth-first order (link {link}'s subtree runs past its parent's)")
+    return ends
+
+
 def _wxyz_to_xyzw(quat) -> np.ndarray:
     return np.array([quat[1], quat[2], quat[3], quat[0]], dtype=np.float32)
 
@@ -32,6 +47,7 @@ class Model:
     num_envs: int
     device: str
     link_parent: wp.array
+    link_subtree_end: wp.array  # (num_links,) one past the last link of each link's subtree (links in depth-first order)
     link_pos: wp.array
     link_rot: wp.array
     link_dof_start: wp.array
@@ -79,6 +95,8 @@ class Model:
         def array(values, dtype):
             return wp.array(np.asarray(values), dtype=dtype, device=device)
 
+        parents = np.array([link.parent for link in links], dtype=np.int32)
+
         def dofs(attribute):
             values = character.dof_array(attribute) if character.joints else np.zeros(0)
             return array(values.astype(np.float32), float)
@@ -87,7 +105,8 @@ class Model:
             character=character,
             num_envs=num_envs,
             device=device,
-            link_parent=array(np.array([link.parent for link in links], dtype=np.int32), int),
+            link_parent=array(parents, int),
+            link_subtree_end=array(subtree_ends(parents, character.name), int),
             link_pos=array(np.array([link.pos for link in links], dtype=np.float32), wp.vec3),
             link_rot=array(np.array([_wxyz_to_xyzw(link.quat) for link in links]), wp.quat),
             link_dof_start=array(dof_start, int),
