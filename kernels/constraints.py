@@ -416,6 +416,13 @@ def contact_impulses(a: int, r: int, num_dof_rows: int, impulse: wp.array(dtype=
     return wp.vec3(impulse[first], impulse[first + 1], impulse[first + 2])
 
 
+@wp.func
+def add_column(env: int, delassus: wp.array2d(dtype=float), n: int, c: int, change: float, residual: wp.array2d(dtype=float)):
+    """residual += A[:, c] · change: what a change of gathered row c's impulse does to every row's residual."""
+    for a in range(n):
+        residual[env, a] = residual[env, a] + delassus[env, a * n + c] * change
+
+
 @wp.kernel
 def projected_gauss_seidel(
     row_index: wp.array2d(dtype=int),
@@ -430,19 +437,26 @@ def projected_gauss_seidel(
     dof_torque_limit: wp.array(dtype=float),
     h: float,
     rows_changed: wp.array(dtype=int),
-    # scratch: the impulses of the gathered rows, in their order (contiguous loads in the sweeps)
+    # scratch: the impulses of the gathered rows, in their order (contiguous loads in the sweeps), and their residuals
     impulse: wp.array2d(dtype=float),
+    residual: wp.array2d(dtype=float),
     # in/out: the warm start on entry
     row_impulse: wp.array2d(dtype=float),
 ):
     """Gauss–Seidel sweeps over the active rows (gathered by gather_rows, servo rows condensed by
-    servo_condensation), each row projected by projected_impulse."""
+    servo_condensation), each row projected by projected_impulse. The residuals b + A λ are kept up to
+    date column by column, so a row whose impulse stays (a slack contact, its friction at a zero bound:
+    most rows of a character lying on the ground) costs no pass over the others."""
     env = wp.tid()
     if rows_changed[env] == 0:
         return
     n = row_count[env]
     for a in range(n):
         impulse[env, a] = row_impulse[env, row_index[env, a]]
+        residual[env, a] = row_bias[env, a]
+    for c in range(n):
+        if impulse[env, c] != 0.0:
+            add_column(env, delassus, n, c, impulse[env, c], residual)
     settled = bool(False)
     for iteration in range(iterations):
         last = settled or iteration == iterations - 1
@@ -454,15 +468,15 @@ def projected_gauss_seidel(
             impedance = row_impedance[env, r]
             regulariser = (1.0 - impedance) / impedance * diagonal
             previous = impulse[env, a]
-            residual = row_bias[env, a] + regulariser * previous
-            for c in range(n):
-                residual += delassus[env, a * n + c] * impulse[env, c]
-            update = projected_impulse(env, r, previous, residual, diagonal, regulariser,
+            update = projected_impulse(env, r, previous, residual[env, a] + regulariser * previous, diagonal, regulariser,
                                        contact_impulses(a, r, num_dof_rows, impulse[env]), last, num_dof_rows, friction,
                                        servo_gain, dof_torque_limit, h)
-            impulse[env, a] = update[0]
-            if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2:
+            if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2 and update[1] != impulse[env, a - 1]:
+                add_column(env, delassus, n, a - 1, update[1] - impulse[env, a - 1], residual)
                 impulse[env, a - 1] = update[1]
+            if update[0] != previous:
+                add_column(env, delassus, n, a, update[0] - previous, residual)
+                impulse[env, a] = update[0]
             change = wp.max(change, wp.abs(impulse[env, a] - previous))
             size = wp.max(size, wp.abs(impulse[env, a]))
         if last:
@@ -478,14 +492,14 @@ def projected_gauss_seidel(
 def projected_gauss_seidel_block(capacity: int):
     """projected_gauss_seidel with a block of threads per env, launched as wp.launch_tiled(kernel, dim=num_envs,
     block_dim=PGS_LANES) with the same arguments: the same sweeps, projections, early stop and write-back, but
-    the residual of a row, Σ_c A_ac λ_c, is summed across the lanes (lane l takes c ≡ l mod lanes, wp.tile_sum
+    the residual of a row, Σ_c A_ac λ_c, is summed anew across the lanes (lane l takes c ≡ l mod lanes, wp.tile_sum
     adds the lanes) out of a shared-memory tile of the gathered impulses. A tile's size is a compile-time
     constant, so the kernel is built per `capacity` (row_active.shape[1], at least row_count) rounded up to
     PGS_TILE_GRANULE, each in a module of its own so that a new size compiles only this kernel.
 
     Writing a tile element is a block barrier (Warp syncs after it), so every lane runs the scalar update of
     a row and writes the same values, and reads all a row needs before the barriers of the reduction. On CPU
-    the block is one lane unless wp.config.enable_cpu_blocks, and one lane adds in the thread kernel's order."""
+    the block is one lane unless wp.config.enable_cpu_blocks."""
     size = -(-capacity // PGS_TILE_GRANULE) * PGS_TILE_GRANULE
 
     @wp.kernel(name="projected_gauss_seidel_block", module="unique", enable_backward=False)
@@ -503,6 +517,7 @@ def projected_gauss_seidel_block(capacity: int):
         h: float,
         rows_changed: wp.array(dtype=int),
         impulse: wp.array2d(dtype=float),  # unused (the shared tile stands in): kept so both kernels take the same arguments
+        residual: wp.array2d(dtype=float),  # unused: the lanes sum each row's residual anew
         row_impulse: wp.array2d(dtype=float),
     ):
         env, lane = wp.tid()
@@ -531,8 +546,8 @@ def projected_gauss_seidel_block(capacity: int):
                 partial = wp.where(lane == 0, row_bias[env, a] + regulariser * previous, 0.0)  # the thread kernel's start
                 for c in range(lane, n, lanes):
                     partial += delassus[env, a * n + c] * gathered[c]
-                residual = wp.tile_sum(wp.tile(partial))[0]
-                update = projected_impulse(env, r, previous, residual, diagonal, regulariser, contact, last, num_dof_rows,
+                summed = wp.tile_sum(wp.tile(partial))[0]
+                update = projected_impulse(env, r, previous, summed, diagonal, regulariser, contact, last, num_dof_rows,
                                            friction, servo_gain, dof_torque_limit, h)
                 value = update[0]
                 if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2:

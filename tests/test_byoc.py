@@ -198,7 +198,9 @@ def test_validate_says_why_a_character_fails(tmp_path):
     assert set(report["failed"]) == {"rest_overlap", "stability", "settle"}
     assert "left-right" in report["failed"]["rest_overlap"] and "<exclude" in report["failed"]["rest_overlap"]
     assert "no DOF has a servo" in report["failed"]["stability"] and "--kp-max" in report["failed"]["stability"]
-    assert not report["settle"]["finite"] and "non-finite" in report["failed"]["settle"]
+    settle = report["settle"]  # it blows up: to non-finite values, or (float rounding decides) to kilometres of penetration
+    assert not settle["finite"] or settle["worst_ground_penetration_m"] > 1000.0
+    assert ("non-finite" if not settle["finite"] else "sank") in report["failed"]["settle"]
 
 
 def test_validate_gives_mujocos_refusal_as_one_line(tmp_path):

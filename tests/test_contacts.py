@@ -273,7 +273,7 @@ def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sw
     impulse = wp.zeros((1, 3), dtype=float, device=device)
     launch_pgs(pgs, list(arrays.values()) + [iterations, 0, friction, wp.zeros((1, 0), dtype=float, device=device),
                                              wp.zeros(0, dtype=float, device=device), 1.0, wp.ones(1, dtype=int, device=device),
-                                             wp.zeros((1, 3), dtype=float, device=device)],
+                                             wp.zeros((1, 3), dtype=float, device=device), wp.zeros((1, 3), dtype=float, device=device)],
                [impulse], device)  # no servo rows
     normal, *tangent = impulse.numpy()[0].astype(np.float64)
     velocity = free_velocity + delassus @ np.array([normal, *tangent])

@@ -51,7 +51,8 @@ def solve(pgs, problem, iterations, device, block_dim=None):
     impulse = wp.array(warm, dtype=float, device=device)
     inputs = [wp.clone(a, device=device) for a in arrays] + [iterations, 2 * DOFS, FRICTION]
     inputs += [wp.clone(solver[0], device=device), wp.clone(solver[1], device=device), solver[2],
-               wp.clone(solver[3], device=device), wp.zeros(warm.shape, dtype=float, device=device)]
+               wp.clone(solver[3], device=device), wp.zeros(warm.shape, dtype=float, device=device),
+               wp.zeros(warm.shape, dtype=float, device=device)]
     launch_pgs(pgs, inputs, [impulse], device, block_dim)
     return impulse.numpy()
 
@@ -60,8 +61,9 @@ def solve(pgs, problem, iterations, device, block_dim=None):
 @pytest.mark.parametrize("iterations", [20, 200])
 def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, iterations):
     """Limit, servo and contact rows in blocks of 3 to 200 rows, warm-started, at the default sweep count and at
-    one where every env stops early: impulses within 1e-5 of each env's largest, the env without a solve
-    left at its warm start; one lane adds as the thread kernel does, so there they are equal."""
+    one where every env stops early: impulses within 1e-5 of each env's largest (the thread kernel keeps the
+    residuals up to date column by column, the block sums them anew: the same sweeps in another rounding),
+    the env without a solve left at its warm start."""
     for seed in range(3):
         problem = random_problem(np.random.default_rng(seed))
         thread = solve("thread", problem, iterations, device)
@@ -71,8 +73,6 @@ def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, i
             assert np.abs(thread[env] - warm[env]).max() > 1e-2  # the solve moved the impulses
             assert np.abs(block[env] - thread[env]).max() <= 1e-5 * np.abs(thread[env]).max()
         assert np.array_equal(block[-1], warm[-1]) and np.array_equal(thread[-1], warm[-1])
-        if block_dim == 1 and device == "cpu":
-            assert np.array_equal(block, thread)
 
 
 @pytest.mark.parametrize("cubes", [0, 1])

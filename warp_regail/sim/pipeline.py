@@ -186,7 +186,7 @@ def record_solve(sim) -> list:
         launches += [
             launch_pgs(sim, [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus,
                              sim.pgs_iterations, sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h,
-                             sim.rows_changed, sim.gathered_impulse],
+                             sim.rows_changed, sim.gathered_impulse, sim.gathered_residual],
                        [sim.row_impulse]),
             launch(sim, constraints.applied_impulses, (n, constraints.ROW_LANES),
                    [sim.row_index, sim.row_count, sim.row_impulse, sim.row_bias, sim.delassus, sim.servo_gain, h,

@@ -190,7 +190,8 @@ class Simulator(Oracle):
         self.row_index = lanes((n, rows), int)  # the active rows, gathered once per solve, and their count
         self.row_count = zeros(n, int)
         self.row_bias = lanes((n, rows))
-        self.gathered_impulse = lanes((n, rows))  # PGS works on the gathered rows' impulses
+        self.gathered_impulse = lanes((n, rows))  # PGS works on the gathered rows' impulses and residuals
+        self.gathered_residual = lanes((n, rows))
         self.applied_impulse = lanes((n, rows))  # ... and what each applies through G (constraints.applied_impulses)
         self.right_response = lanes((n, columns, rows))  # column a: U⁻¹ J_aᵀ of gathered row a (constraints.py)
         self.left_response = lanes((n, columns, rows))  # ... and the nonzeros of L⁻ᵀ J_aᵀ, at left_support
