@@ -15,7 +15,7 @@ python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
 export PYTHONPATH="$PWD:$PYTHONPATH"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 
-limit=$((seconds / 7))  # the first run compiles every kernel
+limit=$((seconds / 7 > 120 ? seconds / 7 : 120))  # the first run compiles every kernel, however short the call
 for variant in "--pgs block" "--pgs block --env-minor" "--pgs thread"; do
   for state in standing fallen; do
     timeout "$limit" python3 train.py bench physics --device cuda --envs 1024 4096 16384 --state "$state" --contacts \
