@@ -222,11 +222,13 @@ def constraint_response(
     left_response: wp.array3d(dtype=float),
     left_support: wp.array3d(dtype=int),
     left_count: wp.array2d(dtype=int),
+    right_extent: wp.array2d(dtype=int),
 ):
     """Gathered row c's bias J_c v_free − v_ref and the two halves of its response: U⁻¹ J_cᵀ (the cubes' columns times their inverse masses)
     dense in right_response[env, :, c], and L⁻ᵀ J_cᵀ (the cubes' columns as they are) as its nonzeros, the
-    first left_count[env, c] of left_response[env, :, c] at the columns left_support[env, :, c]. One thread
-    per (env, lane), a lane taking every ROW_LANES-th row, so that an env's rows are solved side by side."""
+    first left_count[env, c] of left_response[env, :, c] at the columns left_support[env, :, c], and
+    right_extent[env, c], one past U⁻¹ J_cᵀ's last nonzero. One thread per (env, lane), a lane taking every
+    ROW_LANES-th row, so that an env's rows are solved side by side."""
     env, lane = wp.tid()
     if rows_added[env] == 0:
         return
@@ -246,13 +248,17 @@ def constraint_response(
             right_response[env, i, c] = right_response[env, i, c] * projectile_inverse_inertia(
                 projectile_mass[env, cube], projectile_size[env, cube], (i - nv) % 6)
         count = int(0)
+        extent = int(0)
         for i in range(left_response.shape[1]):  # compacted in place: entry count <= i is read before it is written
             value = left_response[env, i, c]
             if value != 0.0:
                 left_response[env, count, c] = value
                 left_support[env, count, c] = i
                 count += 1
+            if right_response[env, i, c] != 0.0:
+                extent = i + 1
         left_count[env, c] = count
+        right_extent[env, c] = extent
 
 
 @wp.kernel
@@ -263,20 +269,27 @@ def delassus_matrix(
     left_response: wp.array3d(dtype=float),
     left_support: wp.array3d(dtype=int),
     left_count: wp.array2d(dtype=int),
+    right_extent: wp.array2d(dtype=int),
     # output
     delassus: wp.array2d(dtype=float),
 ):
     """A = J G⁻¹ Jᵀ of the gathered rows, packed n × n (A[a, c] at a·n + c): A[a, c] = (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ)
-    over the nonzeros of the former (constraint_response); lanes over the columns c as there."""
+    over the nonzeros of the former up to the last of the latter (constraint_response; the support is in
+    column order, and past U⁻¹ J_cᵀ's extent every term is zero: for rows on two limbs, the later limb's
+    DOFs); lanes over the columns c as there."""
     env, lane = wp.tid()
     if rows_added[env] == 0:
         return
     n = row_count[env]
     for c in range(lane, n, ROW_LANES):
+        extent = right_extent[env, c]
         for a in range(n):
             value = float(0.0)
             for k in range(left_count[env, a]):
-                value += left_response[env, k, a] * right_response[env, left_support[env, k, a], c]
+                i = left_support[env, k, a]
+                if i >= extent:
+                    break
+                value += left_response[env, k, a] * right_response[env, i, c]
             delassus[env, a * n + c] = value
 
 

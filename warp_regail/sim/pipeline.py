@@ -173,10 +173,10 @@ def record_solve(sim) -> list:
                    [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
                    sim.projectile_size, sim.num_dof_rows, sim.rows_added, sim.row_index, sim.row_count,
                    sim._free_velocity_column, sim.row_reference_velocity],
-                   [sim.row_bias, sim.right_response, sim.left_response, sim.left_support, sim.left_count]),
+                   [sim.row_bias, sim.right_response, sim.left_response, sim.left_support, sim.left_count, sim.right_extent]),
             launch(sim, constraints.delassus_matrix, (n, constraints.ROW_LANES),
                    [sim.rows_added, sim.row_count, sim.right_response, sim.left_response, sim.left_support,
-                   sim.left_count], [sim.delassus]),
+                   sim.left_count, sim.right_extent], [sim.delassus]),
         ]
         if servos:
             launches.append(launch(sim, servo_limits.servo_condensation, n,

@@ -197,6 +197,7 @@ class Simulator(Oracle):
         self.left_response = lanes((n, columns, rows))  # ... and the nonzeros of L⁻ᵀ J_aᵀ, at left_support
         self.left_support = lanes((n, columns, rows), int)
         self.left_count = lanes((n, rows), int)
+        self.right_extent = lanes((n, rows), int)  # ... and one past the last nonzero of U⁻¹ J_aᵀ
         self.delassus = lanes((n, rows * rows))  # packed row_count × row_count
         self.servo_schur = zeros((n, dofs * dofs))  # K = (h Γ)⁻¹ − A_SS over the servo rows, and its LU
         self.servo_columns = zeros((n, rows * dofs))  # A_:S before condensation
