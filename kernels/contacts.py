@@ -271,7 +271,7 @@ def projectile_contacts(
     entries = slot_kind.shape[0]
     env, element = env_element(wp.tid(), link_transform.shape[0], projectile_active.shape[1] * entries, env_fastest)
     cube, entry = element // entries, element % entries
-    slot = first_slot + cube * slot_kind.shape[0] + entry
+    slot = first_slot + cube * entries + entry
     frame = projectile_transform[env, cube]
     half = 0.5 * projectile_size[env, cube]
     kind = slot_kind[entry]
