@@ -3,12 +3,13 @@
 # [".whl", ".before", ".device/run.sh"] (.whl: MuJoCo Warp's wheels, bench/mujoco_warp.py says which;
 # .before: `git archive 50fd47a | tar -x -C .before`). Most wanted first, as the call may be cut short.
 # Writes under $OUT: pgs.txt (standing and fallen: the PGS one thread vs a block per env, env-major vs env-minor
-# arrays; first, as it also fills the kernel cache), train.log and metrics.jsonl (training throughput at 4096 envs, train's own log), the compare results JSON (ours
+# arrays; first, as it also fills the kernel cache), the compare results JSON (ours
 # now and before against MuJoCo Warp, contacts on), profile_standing.txt and profile_fallen.txt (per-stage
-# time at 4096 envs), step_profile.txt (where a training env step's time goes).
+# time at 4096 envs), step_profile.txt (where a training env step's time goes). Training throughput is
+# gpu_segment.sh's, whose checkpoints come back too.
 set -uo pipefail
 commit=${1:?usage: gpu_window.sh COMMIT [SECONDS]}
-seconds=${2:-560}  # what the call may take: about a quarter trains, a third compares, the rest profiles
+seconds=${2:-560}  # what the call may take: about a third compares, the rest times the PGS and profiles
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
 python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
@@ -24,18 +25,9 @@ import json, sys
 for run in json.loads(sys.stdin.read())['runs'].values():
     print(run['pgs'], 'env-minor' if run['env_minor'] else 'env-major', run['state'], run['envs'],
           round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')"
-    limit=$((seconds / 24))
+    limit=$((seconds / 14))  # 1024, 4096 and 16384 envs, each captured and timed for 1 s
   done
 done
-
-timeout -s INT $((seconds / 4)) python3 train.py train --device cuda --envs 4096 --run-dir runs/gpu --no-usd \
-  > "$out/train.log" 2>&1
-cp runs/gpu/metrics.jsonl runs/gpu/config.yaml "$out/" 2>/dev/null
-python3 - "$out/metrics.jsonl" <<'PY'
-import json, sys
-for row in map(json.loads, open(sys.argv[1])):
-    print({k: round(row[k], 3) for k in ("iteration", "samples_per_s", "simulation_s", "learner_s", "episode_seconds") if k in row})
-PY
 
 # ours in the faster memory order of the standing runs at 4096 envs above
 order=$(python3 - "$out/pgs.txt" <<'PY'
