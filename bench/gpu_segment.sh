@@ -5,7 +5,8 @@
 # this also fills the kernel cache), then the env step at 4096 envs (bench/step_profile.py). Then it trains
 # for SECONDS (SIGINT: the iteration ends, the checkpoint is written), resuming gpu_runs/walk where it
 # exists, and returns the run's checkpoint parts (each under 16 MB), config.yaml and metrics.jsonl under
-# $OUT/walk: copy them to gpu_runs/walk for the next call.
+# $OUT/walk (copy them to gpu_runs/walk for the next call) and train.log under $OUT: 8 files, the device tool's most;
+# the GPU, the PGS timings and the env step profile go to stdout only.
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower (with PROFILE=1 and PGS
 # auto, the fastest of the timed PGS kernels and memory orders); ENV_MINOR (default false) its env.env_minor; OVERRIDES (default
@@ -24,14 +25,15 @@ config=(${CONFIG:+--config "$CONFIG"})
 read -ra overrides <<< "${OVERRIDES:-}"
 mkdir -p "$out/walk"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
-nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null | tee "$out/gpu.txt"
+nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null
 
 if [ "$profile" = 1 ]; then
+  rm -f /tmp/pgs.txt
   for variant in "--pgs block" "--pgs block --env-minor" "--pgs thread"; do  # the first also compiles the kernels
     timeout 150 python3 train.py bench physics --device cuda --envs 4096 16384 --contacts --seconds 1 $variant \
-      --json | grep '^{' >> "$out/pgs.txt"
+      --json | grep '^{' >> /tmp/pgs.txt
   done
-  fastest=$(python3 - "$out/pgs.txt" <<'PY'
+  fastest=$(python3 - /tmp/pgs.txt <<'PY'
 import json, sys
 runs = [run for line in open(sys.argv[1]) for run in json.loads(line)["runs"].values()]
 for run in runs:
@@ -45,8 +47,8 @@ PY
     read -r pgs env_minor <<< "$fastest"
     echo "for a new run: env.pgs=$pgs env.env_minor=$env_minor (the fastest at 4096 envs)"
   fi
-  timeout 120 python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
-  grep -A6 "ms per control step" "$out/step_profile.txt"
+  timeout 120 python3 -m bench.step_profile --envs 4096 --steps 16 > /tmp/step_profile.txt 2>&1
+  grep -A12 "ms per control step" /tmp/step_profile.txt
 fi
 
 if [ -f "$run/checkpoint.pt" ]; then
