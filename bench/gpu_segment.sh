@@ -66,5 +66,5 @@ import json, sys
 keys = ("iteration", "samples", "samples_per_s", "simulation_s", "learner_s", "episode_seconds", "fall_rate", "disc_reward",
         "r_v", "ppo/approx_kl", "ppo/learning_rate", "ppo/explained_variance", "gail/expert_accuracy", "gail/agent_accuracy")
 for row in map(json.loads, open(sys.argv[1])):
-    print({k: round(row[k], 4) for k in keys if k in row})
+    print({k: float(f"{row[k]:.4g}") for k in keys if k in row})  # 4 significant digits: the rate is ~1e-5
 PY
