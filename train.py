@@ -133,6 +133,8 @@ def command_train(args) -> dict:
             overrides.append(f"clip={args.clip}")
         if args.envs is not None:
             overrides.append(f"env.num_envs={args.envs}")
+        if args.init is not None:
+            overrides.append(f"train.init={args.init}")
         config = load_config(args.config, overrides)
         run_dir = args.run_dir or os.path.join("runs", f"{os.path.splitext(os.path.basename(config.character))[0]}_{config.task.name}")
     for name in ("env.num_envs", "train.rollout_steps", "train.max_samples", "train.checkpoint_every"):  # counts an override may set
@@ -161,6 +163,9 @@ def command_train(args) -> dict:
     if args.resume:
         runner.load(os.path.join(run_dir, CHECKPOINT))
         say("train", f"resumed {run_dir} at {runner.samples} samples (iteration {runner.iteration})")
+    elif config.train.init:
+        runner.start_from(config.train.init)
+        say("train", f"the policy, critic and normalisers start as {config.train.init}'s")
     max_samples = config.train.max_samples
     stop = {"now": False}
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))  # finish the iteration, save, exit cleanly

@@ -56,3 +56,31 @@ def test_a_policy_at_the_default_network_sizes_ships_under_10_mb(tmp_path):
     report = ship(run_dir, shipped)
     weights = 4 * sum(p.numel() for p in runner.actor_critic.parameters())  # float32 policy and critic, 512 × 3 and 1024 × 512
     assert weights < report["bytes"] == sum(os.path.getsize(shipped / f) for f in os.listdir(shipped)) < 10e6
+
+
+def test_a_run_started_from_a_shipped_policy_acts_as_it_then_trains_on_its_own(tmp_path):
+    torch.set_num_threads(1)
+    run_dir, shipped, tuned = tmp_path / "run", tmp_path / "shipped", tmp_path / "tuned"
+    source = Runner(load_config(CONFIG, SMALL), str(run_dir))
+    source.train(64)
+    ship(run_dir, shipped)
+    config = load_config(str(shipped / "config.yaml"), [f"train.init={shipped}"])
+    runner = Runner(config, str(tuned))
+    observations = runner.env.observations()
+    assert not torch.equal(runner.actor_critic.mean_action(observations), source.actor_critic.mean_action(observations))
+    runner.start_from(config.train.init)
+    assert torch.equal(runner.actor_critic.mean_action(observations), source.actor_critic.mean_action(observations))
+    assert torch.equal(runner.actor_critic.value(observations["critic"]), source.actor_critic.value(observations["critic"]))
+
+    result = train("train", "--init", str(shipped), "--run-dir", str(tuned), "--max-samples", "32", "--no-usd", "--json")
+    assert result.returncode == 0, result.stderr
+    assert f"start as {shipped}'s" in result.stderr
+    assert load_config(str(tuned / "config.yaml")).train.init == str(shipped)
+    extra = torch.load(tuned / "checkpoint.pt", weights_only=True)["extra"]
+    assert extra["samples"] == 32  # its own count, not the source's 64 on top
+    for args, message in [(("--init", str(shipped), "networks.policy_hidden=[32,32]"), "has shape"),
+                          (("--init", str(tmp_path / "nothing")), "neither a training run nor a shipped policy"),
+                          (("--init", str(shipped), "--resume", str(run_dir)), "--init cannot be changed")]:
+        result = train("train", *args, "--run-dir", str(tmp_path / "other"), "--max-samples", "32", "--no-usd")
+        assert result.returncode == 1 and message in result.stderr, (args, result.stderr)
+        assert "Traceback" not in result.stderr

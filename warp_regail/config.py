@@ -73,6 +73,7 @@ class TrainConfig:
     rollout_steps: int  # control steps per env per iteration
     max_samples: int  # env steps over all envs, then training stops
     checkpoint_every: int  # iterations between checkpoints
+    init: str = ""  # a new run's policy, critic and normalisers from this run or shipped policy ("": random); train --init
 
 
 @dataclass

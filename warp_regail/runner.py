@@ -177,6 +177,13 @@ class Runner:
                  "ranks": self.world}
         save_checkpoint(os.path.join(self.run_dir, CHECKPOINT), objects, extra, parts=parts)
 
+    def start_from(self, source: str):
+        """A new run's policy, critic and their observation normalisers as those of the run or shipped policy in
+        `source` (fine-tuning); the discriminator learns anew, whose reward the policy's critic has not seen."""
+        path = next((os.path.join(source, name) for name in (CHECKPOINT, POLICY) if os.path.isfile(os.path.join(source, name))),
+                    os.path.join(source, POLICY))  # none there: load_checkpoint's one-line error names it
+        load_checkpoint(path, {"actor_critic": self.actor_critic}, restore_rng=False)
+
     def load(self, path: str):
         ranks = load_checkpoint(path, {}, restore_rng=False).get("ranks", 1)  # the main file's counters, before any state
         if ranks != self.world:

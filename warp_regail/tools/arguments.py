@@ -118,8 +118,8 @@ def own_character(name: str) -> bool:
 def check_train(args):
     check_device(args.device)
     if args.resume:
-        given = [flag for flag, value in (("--envs", args.envs), ("--config", args.config), ("--run-dir", args.run_dir))
-                 if value is not None]
+        given = [flag for flag, value in (("--envs", args.envs), ("--config", args.config), ("--run-dir", args.run_dir),
+                                          ("--init", args.init)) if value is not None]
         if given:
             raise input_error(f"--resume continues the run as configured; {', '.join(given)} cannot be changed")
         check_run("--resume", args.resume)
@@ -129,6 +129,9 @@ def check_train(args):
         for flag, path in {"--config": args.config, "--clip": args.clip, "--character": args.character if own else None}.items():
             if path is not None and not os.path.isfile(path):
                 raise input_error(f"{flag} {path}: no such file")
+        if args.init:
+            check_run("--init", args.init, shipped=True)
+            args.config = args.config or os.path.join(args.init, "config.yaml")
         args.config = args.config or config_path("humanoid" if own else args.character, args.task, args.device)
         check_writable_directory("--run-dir", args.run_dir or "runs")
     bad = [item for item in args.overrides if "=" not in item or not item.partition("=")[0]]
@@ -277,6 +280,9 @@ def add_train_command(commands, run: dict):
     train.add_argument("--run-dir", help="where checkpoints, TensorBoard events and the config go (default runs/<character>_<task>)")
     train.add_argument("--config", help="a config YAML instead of the preset")
     train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its checkpoint")
+    train.add_argument("--init", metavar="DIR", help="a new run whose policy, critic and their normalisers start as those of DIR "
+                                                      "(a run or a shipped policy), with DIR's config unless --config; the "
+                                                      "discriminator, optimisers and sample count start anew (config: train.init)")
     train.add_argument("--nproc", type=POSITIVE_INT, default=1, metavar="N",
                        help="ranks (processes) of this machine, each with env.num_envs / N envs on a GPU of its own (cuda) "
                             "or the CPU; gradients and normalisers are merged over them (default 1)")
