@@ -7,6 +7,7 @@
 # now and before against MuJoCo Warp, contacts on), profile_standing.txt and profile_fallen.txt (per-stage
 # time at 4096 envs), step_profile.txt (where a training env step's time goes). Training throughput is
 # gpu_segment.sh's, whose checkpoints come back too.
+# QUICK=1 times only the default PGS (block, env-major) and compares without commit 50fd47a.
 set -uo pipefail
 commit=${1:?usage: gpu_window.sh COMMIT [SECONDS]}
 seconds=${2:-560}  # what the call may take: about a third compares, the rest times the PGS and profiles
@@ -17,7 +18,9 @@ export PYTHONPATH="$PWD:$PYTHONPATH"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 
 limit=$((seconds / 7 > 120 ? seconds / 7 : 120))  # the first run compiles every kernel, however short the call
-for variant in "--pgs block" "--pgs block --env-minor" "--pgs thread"; do
+variants=("--pgs block" "--pgs block --env-minor" "--pgs thread")
+[ "${QUICK:-0}" = 1 ] && variants=("--pgs block")  # QUICK=1: the CUDA default alone, for a call with little device time
+for variant in "${variants[@]}"; do
   for state in standing fallen; do
     timeout "$limit" python3 train.py bench physics --device cuda --envs 1024 4096 16384 --state "$state" --contacts \
       --seconds 1 $variant --json | grep '^{' | tee -a "$out/pgs.txt" | python3 -c "
@@ -37,7 +40,9 @@ runs = [run for line in open(sys.argv[1]) for run in json.loads(line)["runs"].va
 print("--env-minor" if runs and max(runs, key=lambda run: run["env_substeps_per_s"])["env_minor"] else "")
 PY
 )
-timeout $((seconds / 3 + 10)) python3 -m bench.compare --engines warp-regail mujoco_warp warp-regail-before $order \
+engines=(warp-regail mujoco_warp warp-regail-before)
+[ "${QUICK:-0}" = 1 ] && engines=(warp-regail mujoco_warp)
+timeout $((seconds / 3 + 10)) python3 -m bench.compare --engines "${engines[@]}" $order \
   --before .before --before-commit 50fd47a --commit "$commit" \
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 3))
 
