@@ -7,10 +7,10 @@
 # now and before against MuJoCo Warp, contacts on), profile_standing.txt and profile_fallen.txt (per-stage
 # time at 4096 envs), step_profile.txt (where a training env step's time goes). Training throughput is
 # gpu_segment.sh's, whose checkpoints come back too.
-# QUICK=1 times only the default PGS (block, env-major) and compares without commit 50fd47a.
+# QUICK=1 times only the default PGS (block, env-major), compares without commit 50fd47a and profiles standing only.
 set -uo pipefail
 commit=${1:?usage: gpu_window.sh COMMIT [SECONDS]}
-seconds=${2:-560}  # what the call may take: about a third compares, the rest times the PGS and profiles
+seconds=${2:-560}  # what the call may take: a sixth per engine compared, the rest times the PGS and profiles
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
 python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
@@ -28,7 +28,7 @@ import json, sys
 for run in json.loads(sys.stdin.read())['runs'].values():
     print(run['pgs'], 'env-minor' if run['env_minor'] else 'env-major', run['state'], run['envs'],
           round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')"
-    limit=$((seconds / 14))  # 1024, 4096 and 16384 envs, each captured and timed for 1 s
+    limit=$((seconds / 14 > 30 ? seconds / 14 : 30))  # 1024, 4096 and 16384 envs, each captured and timed for 1 s
   done
 done
 
@@ -42,14 +42,17 @@ PY
 )
 engines=(warp-regail mujoco_warp warp-regail-before)
 [ "${QUICK:-0}" = 1 ] && engines=(warp-regail mujoco_warp)
-timeout $((seconds / 3 + 10)) python3 -m bench.compare --engines "${engines[@]}" $order \
+timeout $((seconds / 6 * ${#engines[@]} + 10)) python3 -m bench.compare --engines "${engines[@]}" $order \
   --before .before --before-commit 50fd47a --commit "$commit" \
-  --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 3))
+  --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 6 * ${#engines[@]}))
 
-for state in standing fallen; do
+states=(standing fallen)
+[ "${QUICK:-0}" = 1 ] && states=(standing)
+for state in "${states[@]}"; do
   timeout $((seconds / 14)) python3 train.py bench physics --device cuda --envs 4096 --contacts --profile \
     --state "$state" --json > "$out/profile_$state.txt"
   grep -v '^{' "$out/profile_$state.txt" | tail -n 14
 done
+[ "${QUICK:-0}" = 1 ] && exit 0
 timeout $((seconds / 10)) python3 -m bench.step_profile --envs 4096 --steps 16 > "$out/step_profile.txt" 2>&1
 grep -A6 "ms per control step" "$out/step_profile.txt"
