@@ -17,13 +17,14 @@ env:
     seed: 0
   physics_hz: 120.0
   pgs: auto
+  env_minor: false
 task:
   name: walk
   goals:
     speed:
-    - 0.5
-    - 1.3
-    turn_deg: 45.0
+    - 0.459
+    - 1.402
+    turn_deg: 72.6
     curriculum_samples: 20000000.0
     final_speed:
     - 0.3
@@ -57,6 +58,8 @@ task:
   w_task: 0.5
   fall_fraction: 0.7
   fall_penalty: 0.0
+  speed_reward: exp
+  speed_error_scale: 2.0
 networks:
   policy_hidden:
   - 512
@@ -110,6 +113,8 @@ gail:
   penalty_points: interpolated
 train:
   rollout_steps: 64
-  max_samples: 8000000
+  max_samples: 2100000
   checkpoint_every: 50
+  init: pretrained/quadruped_walk
 clip: ''
+stages: []
