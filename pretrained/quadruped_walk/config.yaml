@@ -73,7 +73,7 @@ networks:
   - 256
   activation: relu
   std_type: fixed
-  action_std: 0.1
+  action_std: 0.05
   mean_init_scale: 0.01
   logit_init_scale: 1.0
 normalizer:
@@ -113,7 +113,7 @@ gail:
   penalty_points: interpolated
 train:
   rollout_steps: 64
-  max_samples: 2100000
+  max_samples: 2400000
   checkpoint_every: 50
   init: pretrained/quadruped_walk
 clip: ''
