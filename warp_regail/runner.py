@@ -107,6 +107,11 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
     return Env(character, clip, settings, device or config.device, config.seed if seed is None else seed)
 
 
+def policy_file(run_dir: str) -> str | None:
+    """The file that holds the actor-critic of a training run (its checkpoint) or of a shipped policy; None: neither."""
+    return next((os.path.join(run_dir, name) for name in (CHECKPOINT, POLICY) if os.path.isfile(os.path.join(run_dir, name))), None)
+
+
 def last_checkpoint(run_dir: str) -> str:
     """Where a stopped run stands, for its message: the iteration and samples its checkpoint holds."""
     path = os.path.join(run_dir, CHECKPOINT)
@@ -180,8 +185,7 @@ class Runner:
     def start_from(self, source: str):
         """A new run's policy, critic and their observation normalisers as those of the run or shipped policy in
         `source` (fine-tuning); the discriminator learns anew, whose reward the policy's critic has not seen."""
-        path = next((os.path.join(source, name) for name in (CHECKPOINT, POLICY) if os.path.isfile(os.path.join(source, name))),
-                    os.path.join(source, POLICY))  # none there: load_checkpoint's one-line error names it
+        path = policy_file(source) or os.path.join(source, POLICY)  # none there: load_checkpoint's one-line error names it
         load_checkpoint(path, {"actor_critic": self.actor_critic}, restore_rng=False)
 
     def load(self, path: str):

@@ -15,7 +15,7 @@ from ..config import load_config
 from ..errors import InputError
 from ..learn.checkpoint import load_checkpoint
 from ..learn.networks import ActorCritic
-from ..runner import CHECKPOINT, POLICY, make_env
+from ..runner import CHECKPOINT, POLICY, make_env, policy_file
 from ..sim.projectiles import throw_at
 from ..io.usd import Recorder
 from .progress import progress_bar
@@ -31,7 +31,7 @@ def load_run(run_dir: str, num_envs: int, projectiles: int = 0, device: str | No
     """The config, an env of `num_envs` and the policy (with normalisers) of a training run (its
     checkpoint) or of a shipped policy (`train.py ship`: policy.pt), on `device` (default: the config's)."""
     config_path = os.path.join(run_dir, "config.yaml")
-    checkpoint = next((os.path.join(run_dir, name) for name in (CHECKPOINT, POLICY) if os.path.exists(os.path.join(run_dir, name))), None)
+    checkpoint = policy_file(run_dir)
     if not os.path.exists(config_path) or checkpoint is None:
         raise InputError(f"{run_dir}: neither a training run nor a shipped policy (config.yaml and {CHECKPOINT} or {POLICY} are needed)")
     config = load_config(config_path, [f"device={device}"] if device else [])
