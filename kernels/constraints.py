@@ -44,6 +44,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import lower_solve, lower_transpose_solve, upper_solve
+from .threads import per_env, per_lane
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
@@ -52,8 +53,9 @@ PGS_LANES = 32  # threads per env of the block PGS: one warp, so its reductions 
 PGS_TILE_GRANULE = 64  # the block PGS's impulse tile holds the row capacity rounded up to this: few sizes compile
 
 
-@wp.kernel
+@per_env
 def joint_limit_rows(
+    env: int,
     q: wp.array2d(dtype=float),
     qd: wp.array2d(dtype=float),
     velocity: wp.array2d(dtype=float),
@@ -77,7 +79,6 @@ def joint_limit_rows(
     after the first solve, keeping the rows already active: the impulses of coupled rows can carry a
     joint that was not heading for a limit across it. rows_added says whether the pass added any (always
     in the first): where none, the second solve reuses the first's rows and Delassus matrix."""
-    env = wp.tid()
     added = int(0)
     b = 2.0 / (impedance * time_constant)
     k = 1.0 / (impedance * impedance * time_constant * time_constant * damping_ratio * damping_ratio)
@@ -181,8 +182,9 @@ def add_row(
             x[env, i, column] = x[env, i, column] + scale * row_jacobian[env, r - num_dof_rows, i]
 
 
-@wp.kernel
+@per_env
 def gather_rows(
+    env: int,
     row_active: wp.array2d(dtype=int),
     rows_added: wp.array(dtype=int),
     # outputs, over the active rows only, in the order gathered
@@ -191,7 +193,6 @@ def gather_rows(
 ):
     """Gathers the active rows (row_index[:row_count]). Envs whose rows were not added to since their last
     gathering keep it, as do the response and Delassus kernels that follow."""
-    env = wp.tid()
     if rows_added[env] == 0:
         return
     n = int(0)
@@ -202,8 +203,11 @@ def gather_rows(
     row_count[env] = n
 
 
-@wp.kernel
+@per_lane(ROW_LANES)
 def constraint_response(
+    env: int,
+    lane: int,
+    lanes: int,
     dof_parent: wp.array(dtype=int),
     factor: wp.array3d(dtype=float),
     limit_side: wp.array2d(dtype=int),
@@ -229,11 +233,10 @@ def constraint_response(
     first left_count[env, c] of left_response[env, :, c] at the columns left_support[env, :, c], and
     right_extent[env, c], one past U⁻¹ J_cᵀ's last nonzero. One thread per (env, lane), a lane taking every
     ROW_LANES-th row, so that an env's rows are solved side by side."""
-    env, lane = wp.tid()
     if rows_added[env] == 0:
         return
     nv = factor.shape[1]
-    for c in range(lane, row_count[env], ROW_LANES):
+    for c in range(lane, row_count[env], lanes):
         for i in range(right_response.shape[1]):
             right_response[env, i, c] = 0.0
             left_response[env, i, c] = 0.0
@@ -261,8 +264,11 @@ def constraint_response(
         right_extent[env, c] = extent
 
 
-@wp.kernel
+@per_lane(ROW_LANES)
 def delassus_matrix(
+    env: int,
+    lane: int,
+    lanes: int,
     rows_added: wp.array(dtype=int),
     row_count: wp.array(dtype=int),
     right_response: wp.array3d(dtype=float),
@@ -277,11 +283,10 @@ def delassus_matrix(
     over the nonzeros of the former up to the last of the latter (constraint_response; the support is in
     column order, and past U⁻¹ J_cᵀ's extent every term is zero: for rows on two limbs, the later limb's
     DOFs); lanes over the columns c as there."""
-    env, lane = wp.tid()
     if rows_added[env] == 0:
         return
     n = row_count[env]
-    for c in range(lane, n, ROW_LANES):
+    for c in range(lane, n, lanes):
         extent = right_extent[env, c]
         for a in range(n):
             value = float(0.0)
@@ -293,8 +298,11 @@ def delassus_matrix(
             delassus[env, a * n + c] = value
 
 
-@wp.kernel
+@per_lane(ROW_LANES)
 def applied_impulses(
+    env: int,
+    lane: int,
+    lanes: int,
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
@@ -310,12 +318,11 @@ def applied_impulses(
     """The impulse each gathered row applies through G, lanes over the rows. A servo row stands in for its
     servo, which G still holds: its impulse in G is p plus h (g Δ − τ) = h g (J v⁺ − v_ref), the latter from
     the condensed rows (servo_condensation)."""
-    env, lane = wp.tid()
     if rows_changed[env] == 0:
         return
     n = row_count[env]
     dofs = servo_gain.shape[1]
-    for a in range(lane, n, ROW_LANES):
+    for a in range(lane, n, lanes):
         r = row_index[env, a]
         impulse = row_impulse[env, r]
         if r >= dofs and r < num_dof_rows:
@@ -326,8 +333,11 @@ def applied_impulses(
         applied_impulse[env, a] = impulse
 
 
-@wp.kernel
+@per_lane(ROW_LANES)
 def impulse_response(
+    env: int,
+    lane: int,
+    lanes: int,
     rows_changed: wp.array(dtype=int),
     row_count: wp.array(dtype=int),
     right_response: wp.array3d(dtype=float),
@@ -339,11 +349,10 @@ def impulse_response(
 ):
     """U⁻¹ Jᵀ λ over the character's columns, lanes over the columns, for constrained_velocity to finish; the
     cubes' columns are final, v_free + M⁻¹ Jᵀ λ."""
-    env, lane = wp.tid()
     if rows_changed[env] == 0:
         return
     n = row_count[env]
-    for i in range(lane, velocity.shape[1], ROW_LANES):
+    for i in range(lane, velocity.shape[1], lanes):
         value = float(0.0)
         for a in range(n):
             value += right_response[env, i, a] * applied_impulse[env, a]
@@ -352,8 +361,9 @@ def impulse_response(
         velocity[env, i] = value
 
 
-@wp.kernel
+@per_env
 def constrained_velocity(
+    env: int,
     dof_parent: wp.array(dtype=int),
     factor: wp.array3d(dtype=float),
     free_velocity: wp.array2d(dtype=float),
@@ -363,7 +373,6 @@ def constrained_velocity(
 ):
     """v⁺ = v_free + G⁻¹ Jᵀ λ = v_free + L⁻¹ (U⁻¹ Jᵀ λ) over the character's columns: one half-solve of
     the summed impulses, not one per row."""
-    env = wp.tid()
     if rows_changed[env] == 0:
         return
     lower_solve(factor[env], dof_parent, velocity[env], 0)
@@ -436,8 +445,9 @@ def add_column(env: int, delassus: wp.array2d(dtype=float), n: int, c: int, chan
         residual[env, a] = residual[env, a] + delassus[env, a * n + c] * change
 
 
-@wp.kernel
+@per_env
 def projected_gauss_seidel(
+    env: int,
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     row_bias: wp.array2d(dtype=float),
@@ -460,7 +470,6 @@ def projected_gauss_seidel(
     servo_condensation), each row projected by projected_impulse. The residuals b + A λ are kept up to
     date column by column, so a row whose impulse stays (a slack contact, its friction at a zero bound:
     most rows of a character lying on the ground) costs no pass over the others."""
-    env = wp.tid()
     if rows_changed[env] == 0:
         return
     n = row_count[env]

@@ -9,6 +9,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import dof_motion
+from .threads import per_env
 
 
 @wp.func
@@ -147,8 +148,9 @@ def point_bias_acceleration(
     return wp.cross(omega, wp.cross(omega, point - wp.transform_get_translation(projectile_transform[env, cube])))
 
 
-@wp.kernel
+@per_env
 def contact_rows(
+    env: int,
     qd: wp.array2d(dtype=float),
     projectile_velocity: wp.array2d(dtype=float),
     free_velocity: wp.array2d(dtype=float),
@@ -191,7 +193,6 @@ def contact_rows(
     step; candidates are the slots within `reach`). A slot that stays in contact keeps its last impulses
     as the warm start. Candidates met with the rows full are dropped, speculative ones first, and added to
     contact_overflow (a running count per env, cleared by its reader)."""
-    env = wp.tid()
     capacity = contact_slot.shape[1]
     nv = qd.shape[1]
     b = 2.0 / (impedance * time_constant)
@@ -255,8 +256,9 @@ def contact_rows(
         contact_overflow[env] = contact_overflow[env] + dropped
 
 
-@wp.kernel
+@per_env
 def store_contact_impulses(
+    env: int,
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
@@ -264,7 +266,6 @@ def store_contact_impulses(
     # output: per slot, the impulses of its rows (zero for slots out of contact)
     slot_impulse: wp.array2d(dtype=wp.vec3),
 ):
-    env = wp.tid()
     for slot in range(slot_impulse.shape[1]):
         slot_impulse[env, slot] = wp.vec3(0.0)
     for c in range(contact_count[env]):
@@ -272,8 +273,9 @@ def store_contact_impulses(
         slot_impulse[env, contact_slot[env, c]] = wp.vec3(row_impulse[env, first], row_impulse[env, first + 1], row_impulse[env, first + 2])
 
 
-@wp.kernel
+@per_env
 def external_contact_momentum(
+    env: int,
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
     row_impulse: wp.array2d(dtype=float),
@@ -291,7 +293,6 @@ def external_contact_momentum(
 ):
     """Impulses from the terrain and the cubes are external to the character: add them to the momentum
     its substep must end with. (Self-contact impulses come in equal and opposite pairs and cancel.)"""
-    env = wp.tid()
     num_links = link_mass.shape[0]
     mass = float(0.0)
     moment = wp.vec3(0.0)

@@ -17,7 +17,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .terrain import terrain_height_normal
-from .threads import env_element
+from .threads import per_element
 
 SHAPE_SPHERE = 0
 SHAPE_CAPSULE = 1
@@ -43,8 +43,10 @@ def terrain_contact(centre: wp.vec3, radius: float, use_heightfield: int, plane_
     return centre - normal * radius, normal, gap - radius
 
 
-@wp.kernel
+@per_element
 def ground_contacts(
+    env: int,
+    slot: int,
     link_transform: wp.array2d(dtype=wp.transform),
     slot_link: wp.array(dtype=int),
     slot_point: wp.array(dtype=wp.vec3),
@@ -55,14 +57,12 @@ def ground_contacts(
     heights: wp.array2d(dtype=float),
     cell: float,
     terrain_offset: wp.array(dtype=wp.vec2),
-    env_fastest: int,
     # outputs (num_envs, num_slots); ground slots come first
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
     contact_normal: wp.array2d(dtype=wp.vec3),
     contact_distance: wp.array2d(dtype=float),
 ):
-    env, slot = env_element(wp.tid(), link_transform.shape[0], slot_link.shape[0], env_fastest)
     centre = wp.transform_point(link_transform[env, slot_link[slot]], slot_point[slot])
     point, normal, distance = terrain_contact(centre, slot_radius[slot], use_heightfield, plane_normal, plane_offset, heights,
                                               cell, terrain_offset[env])
@@ -188,8 +188,10 @@ def segment_shape_contact(p0: wp.vec3, p1: wp.vec3, radius_a: float, frame_b: wp
     return a - normal * radius_a, b + normal * radius_b, normal, gap - radius_a - radius_b
 
 
-@wp.kernel
+@per_element
 def pair_contacts(
+    env: int,
+    pair: int,
     link_transform: wp.array2d(dtype=wp.transform),
     pair_link_a: wp.array(dtype=int),
     pair_link_b: wp.array(dtype=int),
@@ -201,7 +203,6 @@ def pair_contacts(
     shape_size: wp.array(dtype=wp.vec3),
     first_slot: int,
     cutoff: float,
-    env_fastest: int,
     # outputs (num_envs, num_slots), pair p in slot first_slot + p
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
@@ -211,7 +212,6 @@ def pair_contacts(
     """A self pair's closest points and signed distance. Pairs whose bounding spheres are more than `cutoff`
     apart (most pairs, most of the time) get that gap instead, a lower bound of their distance, with the
     spheres' centres as points: the contact rows only look at slots nearer than their reach."""
-    env, pair = env_element(wp.tid(), link_transform.shape[0], pair_link_a.shape[0], env_fastest)
     frame_a = link_transform[env, pair_link_a[pair]]
     frame_b = wp.transform_multiply(link_transform[env, pair_link_b[pair]], shape_transform[pair])
     p0 = wp.transform_point(frame_a, segment_start[pair])
@@ -238,8 +238,10 @@ def pair_contacts(
     contact_distance[env, slot] = distance
 
 
-@wp.kernel
+@per_element
 def projectile_contacts(
+    env: int,
+    element: int,
     link_transform: wp.array2d(dtype=wp.transform),
     projectile_transform: wp.array2d(dtype=wp.transform),
     projectile_size: wp.array2d(dtype=float),
@@ -260,7 +262,6 @@ def projectile_contacts(
     cell: float,
     terrain_offset: wp.array(dtype=wp.vec2),
     first_slot: int,
-    env_fastest: int,
     # outputs (num_envs, num_slots), entry e of cube k in slot first_slot + k * entries + e
     contact_point_a: wp.array2d(dtype=wp.vec3),
     contact_point_b: wp.array2d(dtype=wp.vec3),
@@ -269,7 +270,6 @@ def projectile_contacts(
 ):
     """The slot table's entry e for cube k; `corner` holds ±1 per axis, scaled by the cube's half size."""
     entries = slot_kind.shape[0]
-    env, element = env_element(wp.tid(), link_transform.shape[0], projectile_active.shape[1] * entries, env_fastest)
     cube, entry = element // entries, element % entries
     slot = first_slot + cube * entries + entry
     frame = projectile_transform[env, cube]
@@ -300,14 +300,14 @@ def projectile_contacts(
     contact_distance[env, slot] = distance
 
 
-@wp.kernel
+@per_element
 def track_deepest(
+    env: int,
+    slot: int,
     slot_distance: wp.array2d(dtype=float),
-    env_fastest: int,
     # in/out: per slot, the least distance since the tracker was last cleared
     slot_deepest: wp.array2d(dtype=float),
 ):
-    env, slot = env_element(wp.tid(), slot_distance.shape[0], slot_distance.shape[1], env_fastest)
     distance = slot_distance[env, slot]
     if not (distance >= slot_deepest[env, slot]):  # a NaN distance is kept too (wp.min would drop it)
         slot_deepest[env, slot] = distance

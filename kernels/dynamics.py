@@ -23,7 +23,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .spatial import force_cross, hinge_motion, inertia_times, motion_cross
-from .threads import env_element
+from .threads import per_element, per_env
 
 
 @wp.func
@@ -65,18 +65,18 @@ def dof_motion(
     return hinge_motion(dof_axis_world[env, dof], dof_anchor_world[env, dof] - origin)
 
 
-@wp.kernel
+@per_element
 def spatial_inertias(
+    env: int,
+    link: int,
     link_transform: wp.array2d(dtype=wp.transform),
     link_mass: wp.array(dtype=float),
     link_com: wp.array(dtype=wp.vec3),
     link_inertia: wp.array(dtype=wp.mat33),
-    env_fastest: int,
     # outputs
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
 ):
-    env, link = env_element(wp.tid(), link_transform.shape[0], link_transform.shape[1], env_fastest)
     pose = link_transform[env, link]
     rot = wp.quat_to_matrix(wp.transform_get_rotation(pose))
     com = wp.transform_point(pose, link_com[link]) - wp.transform_get_translation(link_transform[env, 0])
@@ -87,8 +87,9 @@ def spatial_inertias(
     link_rot_inertia[env, link] = rot * link_inertia[link] * wp.transpose(rot) + shift
 
 
-@wp.kernel
+@per_env
 def bias_forces(
+    env: int,
     qd: wp.array2d(dtype=float),
     gravity: wp.vec3,
     link_parent: wp.array(dtype=int),
@@ -110,7 +111,6 @@ def bias_forces(
 ):
     """RNEA with qdd = 0: C = inverse dynamics of (q, qd, 0) with gravity, minus Jᵀ of the external
     wrenches, so that H qdd = τ − C."""
-    env = wp.tid()
     num_links = link_parent.shape[0]
     for link in range(num_links):
         if link == 0:
@@ -159,8 +159,9 @@ def dof_link(j: int, link_dof_start: wp.array(dtype=int), link_dof_count: wp.arr
     return -1
 
 
-@wp.kernel
+@per_env
 def composite_inertias(
+    env: int,
     link_parent: wp.array(dtype=int),
     link_mass: wp.array(dtype=float),
     link_moment: wp.array2d(dtype=wp.vec3),
@@ -171,7 +172,6 @@ def composite_inertias(
     composite_inertia: wp.array2d(dtype=wp.mat33),
 ):
     """Subtree inertias, accumulated leaf to root (the first half of CRBA)."""
-    env = wp.tid()
     num_links = link_parent.shape[0]
     for link in range(num_links):
         composite_mass[env, link] = link_mass[link]
@@ -184,8 +184,10 @@ def composite_inertias(
         composite_inertia[env, parent] = composite_inertia[env, parent] + composite_inertia[env, link]
 
 
-@wp.kernel
+@per_element
 def mass_matrix(
+    env: int,
+    j: int,
     link_parent: wp.array(dtype=int),
     link_subtree_end: wp.array(dtype=int),
     link_dof_start: wp.array(dtype=int),
@@ -197,14 +199,12 @@ def mass_matrix(
     composite_mass: wp.array2d(dtype=float),
     composite_moment: wp.array2d(dtype=wp.vec3),
     composite_inertia: wp.array2d(dtype=wp.mat33),
-    env_fastest: int,
     # output
     H: wp.array3d(dtype=float),
 ):
     """Column j of the CRBA mass matrix, one thread per (env, j): H[i, j] = S_iᵀ I_subtree S_j with the
     subtree of the deeper of the two DOFs, where one DOF is the other's or an ancestor's. Only those entries
     are written: the others are structurally zero and stay as allocated."""
-    env, j = env_element(wp.tid(), H.shape[0], H.shape[1], env_fastest)
     owner = dof_link(j, link_dof_start, link_dof_count)
     own = j - dof_column(owner, 0, link_dof_start)
     motion = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
@@ -227,8 +227,10 @@ def mass_matrix(
                     motion, inertia_times(composite_mass[env, link], composite_moment[env, link], composite_inertia[env, link], other))
 
 
-@wp.kernel
+@per_element
 def stable_pd(
+    env: int,
+    column: int,
     q: wp.array2d(dtype=float),
     qd: wp.array2d(dtype=float),
     bias_force: wp.array2d(dtype=float),
@@ -242,7 +244,6 @@ def stable_pd(
     dof_spring_stiffness: wp.array(dtype=float),
     dof_spring_ref: wp.array(dtype=float),
     h: float,
-    env_fastest: int,
     # outputs
     servo_torque: wp.array2d(dtype=float),
     servo_gain: wp.array2d(dtype=float),
@@ -256,7 +257,6 @@ def stable_pd(
     (servo_limits.servo_rows), since the implicit part alone passes it many times over under impacts.
     Passive joint forces are MuJoCo's qfrc_passive: damping −d qd and the spring −k (q − q_ref), the spring
     stable like the servo (on q + h qd, h² k in H~), the damping implicit (h d in H~)."""
-    env, column = env_element(wp.tid(), qd.shape[0], qd.shape[1], env_fastest)
     if column < 6:
         inertia_diagonal[env, column] = 0.0
         rhs[env, column] = -bias_force[env, column]
@@ -288,8 +288,10 @@ def total_servo_torque(
     return servo_torque[env, i] - servo_gain[env, i] * (velocity[env, 6 + i] - qd[env, 6 + i])
 
 
-@wp.kernel
+@per_element
 def applied_servo_torque(
+    env: int,
+    i: int,
     qd: wp.array2d(dtype=float),
     velocity: wp.array2d(dtype=float),
     servo_torque: wp.array2d(dtype=float),
@@ -297,13 +299,11 @@ def applied_servo_torque(
     row_active: wp.array2d(dtype=int),
     row_impulse: wp.array2d(dtype=float),
     h: float,
-    env_fastest: int,
     # output
     applied_torque: wp.array2d(dtype=float),
 ):
     """The servo torque the step applied: τ − g (qd⁺ − qd), or its servo row's impulse / h where it acted
     through one (servo rows follow the limit rows, one per DOF; servo_limits.servo_condensation)."""
-    env, i = env_element(wp.tid(), applied_torque.shape[0], applied_torque.shape[1], env_fastest)
     r = servo_gain.shape[1] + i
     if row_active[env, r] != 0:
         applied_torque[env, i] = row_impulse[env, r] / h
@@ -311,8 +311,10 @@ def applied_servo_torque(
         applied_torque[env, i] = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
 
 
-@wp.kernel
+@per_element
 def bias_velocity_derivative(
+    env: int,
+    j: int,
     qd: wp.array2d(dtype=float),
     link_parent: wp.array(dtype=int),
     link_subtree_end: wp.array(dtype=int),
@@ -325,7 +327,6 @@ def bias_velocity_derivative(
     link_moment: wp.array2d(dtype=wp.vec3),
     link_rot_inertia: wp.array2d(dtype=wp.mat33),
     link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
-    env_fastest: int,
     # scratch and output
     dof_bias_acceleration: wp.array3d(dtype=wp.spatial_vector),
     dof_wrench: wp.array3d(dtype=wp.spatial_vector),
@@ -336,7 +337,6 @@ def bias_velocity_derivative(
     subtree of j's link carries ∂A_i/∂qd_j and ∂f_i/∂qd_j; their subtree sums give D[c, j] = S_c · Σ ∂f/∂qd_j, for
     c in that subtree or above it (every ancestor of j's link carries the whole subtree's sum); the other entries
     are structurally zero and stay as allocated."""
-    env, j = env_element(wp.tid(), D.shape[0], D.shape[1], env_fastest)
     owner = dof_link(j, link_dof_start, link_dof_count)
     own = j - dof_column(owner, 0, link_dof_start)  # j is the own-th DOF of its link
     carried = dof_motion(env, owner, own, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
@@ -456,8 +456,9 @@ def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp
     lower_solve(lu, dof_parent, x, column)
 
 
-@wp.kernel
+@per_env
 def implicit_factor_solve(
+    env: int,
     dof_parent: wp.array(dtype=int),
     H: wp.array3d(dtype=float),
     inertia_diagonal: wp.array2d(dtype=float),
@@ -473,7 +474,6 @@ def implicit_factor_solve(
     """The velocity after the step without constraints, qd + h G⁻¹ rhs with G = H + diag + θh D
     (coriolis_step = θh); the LU of G stays in `factor` for the constraint response. `free_velocity`
     is the (num_envs, nv, 1) view of a (num_envs, nv) array: the solve works on a column."""
-    env = wp.tid()
     nv = H.shape[1]
     for i in range(nv):
         # Only the tree's structural entries (i with itself and its ancestors): the factor reads no others.

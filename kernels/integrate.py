@@ -8,17 +8,18 @@ wp.set_module_options({"enable_backward": False})  # forward simulation only: no
 
 from .dynamics import dof_motion
 from .spatial import inertia_times, quat_from_wxyz
+from .threads import per_element, per_env
 
 
-@wp.kernel
+@per_env
 def integrate(
+    env: int,
     h: float,
     velocity: wp.array2d(dtype=float),
     # in/out
     q: wp.array2d(dtype=float),
     qd: wp.array2d(dtype=float),
 ):
-    env = wp.tid()
     for v in range(qd.shape[1]):
         qd[env, v] = velocity[env, v]
     for k in range(3):
@@ -36,8 +37,10 @@ def integrate(
         q[env, v + 1] = q[env, v + 1] + h * qd[env, v]
 
 
-@wp.kernel
+@per_element
 def projectile_free_velocity(
+    env: int,
+    cube: int,
     gravity: wp.vec3,
     h: float,
     projectile_velocity: wp.array2d(dtype=float),
@@ -47,7 +50,6 @@ def projectile_free_velocity(
 ):
     """A cube falls freely; its inertia is the same about every axis, so its spin has no gyroscopic term.
     A parked (inactive) cube stays still."""
-    env, cube = wp.tid()
     column = free_velocity.shape[1] - projectile_velocity.shape[1] + 6 * cube
     active = projectile_active[env, cube] != 0
     for j in range(6):
@@ -57,8 +59,10 @@ def projectile_free_velocity(
         free_velocity[env, column + j] = wp.where(active, value, 0.0)
 
 
-@wp.kernel
+@per_element
 def integrate_projectiles(
+    env: int,
+    cube: int,
     h: float,
     velocity: wp.array2d(dtype=float),
     projectile_active: wp.array2d(dtype=int),
@@ -67,7 +71,6 @@ def integrate_projectiles(
     projectile_transform: wp.array2d(dtype=wp.transform),
 ):
     """Semi-implicit Euler of a cube from its constrained velocity (world linear, world angular)."""
-    env, cube = wp.tid()
     if projectile_active[env, cube] == 0:
         return
     column = velocity.shape[1] - projectile_velocity.shape[1] + 6 * cube
@@ -83,8 +86,9 @@ def integrate_projectiles(
     projectile_transform[env, cube] = wp.transform(wp.transform_get_translation(frame) + h * linear, rot)
 
 
-@wp.kernel
+@per_env
 def momentum_target(
+    env: int,
     gravity: wp.vec3,
     h: float,
     link_mass: wp.array(dtype=float),
@@ -99,7 +103,6 @@ def momentum_target(
     """The system's momentum after this substep as Newton has it: now plus h·(gravity and external link
     wrenches). Joint torques and limit impulses are internal. Angular momentum is kept about the centre
     of mass, where gravity has no moment, so that the COM's own O(h²) position error does not enter."""
-    env = wp.tid()
     momentum = wp.spatial_vector()
     external = wp.spatial_vector()
     mass = float(0.0)
@@ -119,8 +122,9 @@ def momentum_target(
     target_momentum[env] = wp.spatial_vector(angular, linear)
 
 
-@wp.kernel
+@per_env
 def momentum_projection(
+    env: int,
     target_momentum: wp.array(dtype=wp.spatial_vector),
     link_parent: wp.array(dtype=int),
     link_dof_start: wp.array(dtype=int),
@@ -140,7 +144,6 @@ def momentum_projection(
     itself. Add the one rigid motion of the whole body that restores the target momentum: for the error
     e = (e_L, e_P) about the new root origin and c = COM − root origin, Δω = I_com⁻¹ (e_L − c × e_P) and
     Δv_root = e_P / m + c × Δω. Joint rates are untouched."""
-    env = wp.tid()
     rot = wp.transform_get_rotation(link_transform[env, 0])
     mass = float(0.0)
     moment = wp.vec3(0.0)

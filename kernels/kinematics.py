@@ -10,10 +10,12 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .spatial import point_velocity, quat_from_wxyz
+from .threads import per_env
 
 
-@wp.kernel
+@per_env
 def forward_kinematics(
+    env: int,
     q: wp.array2d(dtype=float),
     link_parent: wp.array(dtype=int),
     link_pos: wp.array(dtype=wp.vec3),
@@ -27,7 +29,6 @@ def forward_kinematics(
     dof_anchor_world: wp.array2d(dtype=wp.vec3),
     dof_axis_world: wp.array2d(dtype=wp.vec3),
 ):
-    env = wp.tid()
     root_rot = quat_from_wxyz(q[env, 3], q[env, 4], q[env, 5], q[env, 6])
     root_pos = wp.vec3(q[env, 0], q[env, 1], q[env, 2])
     link_transform[env, 0] = wp.transform(root_pos, root_rot)
@@ -50,8 +51,9 @@ def forward_kinematics(
         link_transform[env, link] = wp.transform(origin, rot)
 
 
-@wp.kernel
+@per_env
 def link_velocities(
+    env: int,
     qd: wp.array2d(dtype=float),
     link_parent: wp.array(dtype=int),
     link_dof_start: wp.array(dtype=int),
@@ -63,7 +65,6 @@ def link_velocities(
     link_linear_velocity: wp.array2d(dtype=wp.vec3),
     link_angular_velocity: wp.array2d(dtype=wp.vec3),
 ):
-    env = wp.tid()
     root_rot = wp.transform_get_rotation(link_transform[env, 0])
     link_linear_velocity[env, 0] = wp.vec3(qd[env, 0], qd[env, 1], qd[env, 2])
     link_angular_velocity[env, 0] = wp.quat_rotate(root_rot, wp.vec3(qd[env, 3], qd[env, 4], qd[env, 5]))

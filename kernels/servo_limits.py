@@ -9,6 +9,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import total_servo_torque
+from .threads import per_env
 
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
@@ -65,8 +66,9 @@ def symmetric_unloaded_factor(
     return -1
 
 
-@wp.kernel
+@per_env
 def servo_rows(
+    env: int,
     qd: wp.array2d(dtype=float),
     velocity: wp.array2d(dtype=float),
     refine: int,
@@ -104,7 +106,6 @@ def servo_rows(
     a leaf-first elimination of it (pivots: each DOF's inertia with its subtree free), a servo whose DOF
     keeps less than its armature (the least it has at θ = 0) stays in G; if a DOF still falls below, the
     servos out of G in its subtree go back and the elimination starts again."""
-    env = wp.tid()
     dofs = servo_gain.shape[1]
     band = wp.where(refine == 2, 1.0, SERVO_BAND)
     added = int(0)  # rows new to this substep's solves (all of them in the first pass)
@@ -150,8 +151,9 @@ def servo_rows(
             return  # G's own: no servo out of G to blame
 
 
-@wp.kernel
+@per_env
 def servo_condensation(
+    env: int,
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     servo_gain: wp.array2d(dtype=float),
@@ -169,7 +171,6 @@ def servo_condensation(
     """[A b] += A_:S K⁻¹ [A_S: b_S] with K = (h Γ)⁻¹ − A_SS over the servo rows S (gathered after the limit
     rows: one block), K factored by LU without pivoting (its leading blocks are those of steps with fewer
     servos out of G, well posed as servo_rows checked)."""
-    env = wp.tid()
     if rows_added[env] == 0:
         return
     n = row_count[env]

@@ -31,10 +31,10 @@ def run_pair(device, start, end, radius, kind, position, rotation_xyzw, size, cu
     vec = lambda v: wp.array(np.asarray(v, dtype=np.float32), dtype=wp.vec3, device=device)
     outputs = [wp.zeros((n, n), dtype=wp.vec3, device=device) for _ in range(3)] + [wp.zeros((n, n), dtype=float, device=device)]
     transform = wp.array(np.concatenate([position, rotation_xyzw], 1).astype(np.float32), dtype=wp.transform, device=device)
-    wp.launch(kernels.pair_contacts, dim=n * n,
+    wp.launch(kernels.pair_contacts, dim=(n, n),
               inputs=[identity, ints(np.zeros(n)), ints(np.ones(n)), vec(start), vec(end),
                       wp.array(np.asarray(radius, dtype=np.float32), dtype=float, device=device), ints(kind),
-                      transform, vec(size), 0, cutoff, 0], outputs=outputs, device=device)
+                      transform, vec(size), 0, cutoff, *outputs, 0], device=device)
     # Env e, pair p: every env holds the same link frames; read the diagonal env == pair.
     return [o.numpy()[np.arange(n), np.arange(n)].astype(np.float64) for o in outputs]
 
@@ -116,10 +116,10 @@ def test_ground_slots_on_flat_heightfield_equal_the_plane(name, device):
     for use_heightfield in (0, 1):
         outputs = [wp.zeros((8, slots.num_ground), dtype=wp.vec3, device=device) for _ in range(3)]
         outputs.append(wp.zeros((8, slots.num_ground), dtype=float, device=device))
-        wp.launch(kernels.ground_contacts, dim=8 * slots.num_ground,
+        wp.launch(kernels.ground_contacts, dim=(8, slots.num_ground),
                   inputs=[state.link_transform, slots.ground_link, slots.ground_point, slots.ground_radius, use_heightfield,
-                          wp.vec3(0.0, 0.0, 1.0), 0.0, terrain.heights, terrain.cell, terrain.offsets, 0],
-                  outputs=outputs, device=device)
+                          wp.vec3(0.0, 0.0, 1.0), 0.0, terrain.heights, terrain.cell, terrain.offsets, *outputs, 0],
+                  device=device)
         results.append([o.numpy() for o in outputs])
     for plane, field in zip(*results):
         assert np.abs(plane - field).max() <= 1e-5

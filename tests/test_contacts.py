@@ -165,10 +165,10 @@ def leg_overlap(character, sim):
     slots = ContactSlots.from_character(character, sim.device, self_collision=True)
     outputs = [wp.zeros((1, slots.num_pairs), dtype=wp.vec3, device=sim.device) for _ in range(3)]
     outputs.append(wp.zeros((1, slots.num_pairs), dtype=float, device=sim.device))
-    wp.launch(kernels.pair_contacts, dim=slots.num_pairs,
+    wp.launch(kernels.pair_contacts, dim=(1, slots.num_pairs),
               inputs=[sim.state.link_transform, slots.pair_link_a, slots.pair_link_b, slots.segment_start, slots.segment_end,
-                      slots.segment_radius, slots.shape_kind, slots.shape_transform, slots.shape_size, 0, 1.0e9, 0],
-              outputs=outputs, device=sim.device)
+                      slots.segment_radius, slots.shape_kind, slots.shape_transform, slots.shape_size, 0, 1.0e9, *outputs, 0],
+              device=sim.device)
     legs = {character.link_index(n) for n in ("right_thigh", "right_shin", "right_foot", "left_thigh", "left_shin", "left_foot")}
     a, b = slots.pair_link_a.numpy(), slots.pair_link_b.numpy()
     mask = np.array([x in legs and y in legs for x, y in zip(a, b)])
@@ -323,7 +323,7 @@ def test_deepest_distance_keeps_a_nan(device):
     """A slot whose distance went NaN must show in the tracker (a minimum that skips NaN would hide it)."""
     deepest = wp.array(np.array([[0.5, 0.5, -0.1]], np.float32), dtype=float, device=device)
     distance = wp.array(np.array([[np.nan, 0.2, 0.3]], np.float32), dtype=float, device=device)
-    wp.launch(contact_kernels.track_deepest, dim=3, inputs=[distance, 0], outputs=[deepest], device=device)
+    wp.launch(contact_kernels.track_deepest, dim=(1, 3), inputs=[distance, deepest, 0], device=device)
     result = deepest.numpy()[0]
     assert np.isnan(result[0]) and result[1] == np.float32(0.2) and result[2] == np.float32(-0.1)
 

@@ -37,6 +37,7 @@ class EnvConfig:
     physics_hz: float = 240.0  # physics substeps per second: a control step is physics_hz / control_hz of them
     pgs: str = "auto"  # the PGS kernel, Simulator(pgs=...): "thread", "block", or "auto" (block on CUDA, thread on CPU)
     env_minor: bool = False  # Simulator(env_minor=...): per-env arrays with the env index fastest in memory
+    fused: bool = False  # Simulator(fused=...): the control step as one kernel (compiled per configuration, ~1 min on a CPU)
 
     def __post_init__(self):
         if self.physics_hz < self.control_hz:

@@ -28,25 +28,45 @@ CONTACT_IMPEDANCE = 0.98  # above MuJoCo's default solimp (0.9-0.95): steady pen
 SPECULATIVE_SPEED = 25.0  # m/s: slots approaching faster than this may cross the margin within one step unseen
 
 
-def launch(sim, kernel, dim, inputs, outputs=()):
-    return wp.launch(kernel, dim=dim, inputs=inputs, outputs=list(outputs), device=sim.device, record_cmd=True,
-                     block_dim=sim.block_dim)
+class Stage:
+    """A recorded launch of the pipeline, replayed by `launch()`, and what the fused control step (sim/fused.py)
+    inlines of it: the stage's kernel (kernels/threads.py: its `body` and `threads`), its arguments without
+    the thread order, and per element its element count."""
+
+    def __init__(self, command, kernel, args: list, count: int = 1, fused=None):
+        self.command, self.kernel, self.args, self.count = command, kernel, args, count
+        self.fused = fused or kernel  # the kernel whose body the fused step runs (the thread PGS for the block one)
+
+    def launch(self):
+        self.command.launch()
 
 
-def launch_elements(sim, kernel, count, inputs, outputs=()):
+def launch(sim, kernel, dim, inputs, outputs=()) -> Stage:
+    args = list(inputs) + list(outputs)
+    return Stage(wp.launch(kernel, dim=dim, inputs=args, device=sim.device, record_cmd=True, block_dim=sim.block_dim),
+                 kernel, args)
+
+
+def launch_elements(sim, kernel, count, inputs, outputs=()) -> Stage:
     """A kernel of a thread per (env, element), `count` elements per env, in the thread order of the simulator's
-    memory layout (kernels/threads.py: env-fastest for env-minor arrays); its last input is that order."""
-    return launch(sim, kernel, sim.num_envs * count, list(inputs) + [int(sim.env_minor)], outputs)
+    memory layout (kernels/threads.py: env-fastest for env-minor arrays)."""
+    args = list(inputs) + list(outputs)
+    dim = (count, sim.num_envs) if sim.env_minor else (sim.num_envs, count)
+    command = wp.launch(kernel, dim=dim, inputs=args + [int(sim.env_minor)], device=sim.device, record_cmd=True,
+                        block_dim=sim.block_dim)
+    return Stage(command, kernel, args, count)
 
 
-def launch_pgs(sim, inputs, outputs):
+def launch_pgs(sim, inputs, outputs) -> Stage:
     """The solve's PGS: one thread per env (sim.pgs "thread"), or one block of constraints.PGS_LANES threads per
     env ("block"), whose kernel is built for the row capacity."""
     if sim.pgs == "thread":
         return launch(sim, constraints.projected_gauss_seidel, sim.num_envs, inputs, outputs)
     kernel = constraints.projected_gauss_seidel_block(sim.row_active.shape[1])
-    return wp.launch_tiled(kernel, dim=sim.num_envs, inputs=inputs, outputs=list(outputs), device=sim.device, record_cmd=True,
-                           block_dim=constraints.PGS_LANES)
+    args = list(inputs) + list(outputs)
+    command = wp.launch_tiled(kernel, dim=sim.num_envs, inputs=args, device=sim.device, record_cmd=True,
+                              block_dim=constraints.PGS_LANES)
+    return Stage(command, kernel, args, fused=constraints.projected_gauss_seidel)
 
 
 def record_kinematics(sim) -> list:
@@ -102,7 +122,7 @@ def record_substep(sim) -> list:
                [sim.factor, sim._free_velocity_column]),
     ]
     if sim.num_projectiles:
-        launches.append(launch(sim, integrate.projectile_free_velocity, (n, sim.num_projectiles),
+        launches.append(launch_elements(sim, integrate.projectile_free_velocity, sim.num_projectiles,
                                [sim.gravity, h, sim.projectile_velocity_array, sim.projectile_active_array],
                                [sim.free_velocity]))
     velocity = sim.free_velocity
@@ -128,7 +148,7 @@ def record_substep(sim) -> list:
                                    [sim.target_momentum]))
     launches.append(launch(sim, integrate.integrate, n, [h, velocity], [s.q, s.qd]))
     if sim.num_projectiles:
-        launches.append(launch(sim, integrate.integrate_projectiles, (n, sim.num_projectiles),
+        launches.append(launch_elements(sim, integrate.integrate_projectiles, sim.num_projectiles,
                                [h, velocity, sim.projectile_active_array],
                                [sim.projectile_velocity_array, sim.projectile_transform_array]))
     launches += record_kinematics(sim)

@@ -20,6 +20,7 @@ import warp as wp
 from ..assets.character import Character
 from ..assets.reader import load_character
 from .contacts import ContactSlots
+from .fused import control_step_kernel
 from ..kernels import constraints
 from ..kernels import contacts as contact_kernels
 from . import pipeline
@@ -75,6 +76,10 @@ class Simulator(Oracle):
     of a thread per (env, element) env-fastest (kernels/threads.py); the arrays the solve's lanes of one env
     index by row stay env-major. The same step, bitwise, in another memory order (issue 13: a warp of one
     thread per env then loads one run of consecutive addresses instead of 32 scattered ones).
+    `fused` runs a control step as one kernel, a thread per env running every stage's body in order (sim/fused.py,
+    generated from the recorded launches; the thread PGS in place of the block one): bitwise the same step on the
+    CPU, one launch instead of ~50 per substep; compiled per configuration (a minute on a CPU, cached after).
+    `substep()` still replays the separate launches.
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -84,7 +89,7 @@ class Simulator(Oracle):
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
                  max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None,
-                 pgs: str | None = None, env_minor: bool = False):
+                 pgs: str | None = None, env_minor: bool = False, fused: bool = False):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -150,6 +155,10 @@ class Simulator(Oracle):
         self._velocities = pipeline.record_velocities(self)
         self._collision = pipeline.record_collision(self) if contacts else []
         self._control_step = self._substep * self.substeps + self._velocities
+        self.fused = bool(fused)
+        if self.fused:
+            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps)
+            self._control_step = [pipeline.launch(self, kernel, num_envs, args)]
         self._graph = None
         self._stepped = False
         self._views = {}

@@ -45,6 +45,7 @@ class EnvSettings:
     first_env: int = 0  # index of the first env in the run when these are one rank's share (terrain spots)
     pgs: str | None = None  # Simulator(pgs=...): None = its default for the device
     env_minor: bool = False  # Simulator(env_minor=...)
+    fused: bool = False  # Simulator(fused=...)
 
 
 def action_layout(character: Character, fixed_gains: bool) -> tuple:
@@ -71,7 +72,8 @@ class Env:
         # Flat ground is the plane z = 0; rough ground the heightfield (the two agree exactly when flat).
         self.sim = Simulator(character, n, device, timestep=settings.timestep, substeps=substeps, fixed_gains=settings.fixed_gains,
                              contacts=True, terrain=self.terrain if terrain_config.kind != "flat" else None,
-                             projectiles=settings.projectiles, pgs=settings.pgs, env_minor=settings.env_minor)
+                             projectiles=settings.projectiles, pgs=settings.pgs, env_minor=settings.env_minor,
+                             fused=settings.fused)
         self.device = self.sim.device
         self.torch_device = wp.device_to_torch(self.device)
         if wp.get_device(self.device).is_cuda:  # torch works on Warp's stream: no races with the kernels, and graphs capture

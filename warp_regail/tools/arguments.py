@@ -403,5 +403,7 @@ def add_character_commands(commands, run: dict):
                        help="PGS kernel: one thread per env or a block of threads per env (default: block on CUDA, thread on CPU)")
     bench.add_argument("--env-minor", action="store_true",
                        help="per-env arrays with the env index fastest in memory (Simulator(env_minor=True))")
+    bench.add_argument("--fused", action="store_true",
+                       help="the control step as one kernel per env (Simulator(fused=True); its first run compiles it)")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=run["bench"], check=lambda args: check_device(args.device))

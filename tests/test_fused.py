@@ -1,0 +1,60 @@
+"""Simulator(fused=True): the control step as one kernel (sim/fused.py) steps as the recorded pipeline does."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from warp_regail import load_character
+from warp_regail.sim.projectiles import throw_at
+from warp_regail.sim.simulator import Simulator
+from warp_regail.sim.terrain import Terrain, TerrainConfig
+from warp_regail.tools.stress import lift_clear_of_ground
+
+
+def dropped(character, envs, device, fused, env_minor, rng_seed=1):
+    """Random poses inside the limits, just touching Perlin ground, a cube thrown at the torso, random targets at
+    full gains (servo, joint-limit and contact rows in every solve)."""
+    rng = np.random.default_rng(rng_seed)
+    q = np.tile(character.rest_q(), (envs, 1))
+    q[:, 7:] = rng.uniform(character.dof_array("lower"), character.dof_array("upper"), (envs, character.num_dofs))
+    qd = rng.normal(0.0, 0.5, (envs, character.nv))
+    target = rng.uniform(character.dof_array("lower"), character.dof_array("upper"), (envs, character.num_dofs))
+    gains = [np.tile(character.dof_array(gain), (envs, 1)) for gain in ("stiffness_max", "damping_max")]
+    terrain = Terrain(TerrainConfig(kind="perlin"), envs, device)
+    sim = Simulator(character, envs, device, timestep=1.0 / 120.0, substeps=4, contacts=True, terrain=terrain,
+                    projectiles=1, env_minor=env_minor, fused=fused)
+    q[:, 2] += terrain.surface(q[:, :3])[0]
+    lift_clear_of_ground(sim, q, -0.005)
+    sim.set_state(q, qd)
+    throw_at(sim, link=1, heading=0.5, elevation=0.2, distance=0.5, speed=5.0, size=0.2, mass=3.0)
+    sim.set_targets(target, *gains)
+    return sim
+
+
+def step_results(sim, steps):
+    for _ in range(steps):
+        sim.step()
+    return {"q": sim.q.cpu().numpy(), "qd": sim.qd.cpu().numpy(), "applied_torque": sim.applied_torque.cpu().numpy(),
+            "row_impulse": sim.row_impulse.numpy(), "contact_count": sim.contact_count.numpy(),
+            "cube": sim.projectile_transform.cpu().numpy()}
+
+
+@pytest.mark.parametrize("name, env_minor", [("humanoid", False), ("quadruped", True)])
+def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor):
+    """From random states with contacts, joint limits and a cube: on the CPU five control steps of the fused kernel
+    are the same bits as the pipeline's launches; on CUDA (where the pipeline's PGS is the block kernel and the
+    compilers contract differently) one control step agrees to 1e-4 of the largest |q|, |qd|. Every env is in
+    contact, so the solve's every kind of row ran."""
+    character = load_character(name)
+    steps = 5 if not wp.get_device(device).is_cuda else 1
+    reference, fused = (step_results(dropped(character, 3, device, f, env_minor), steps) for f in (False, True))
+    assert reference["contact_count"].min() > 0
+    for key in reference:
+        assert np.all(np.isfinite(reference[key])), key
+        if wp.get_device(device).is_cuda:
+            if key in ("q", "qd"):
+                scale = np.abs(reference[key]).max()
+                assert np.abs(fused[key] - reference[key]).max() <= 1e-4 * scale, key
+        else:
+            assert np.array_equal(fused[key], reference[key]), key
+

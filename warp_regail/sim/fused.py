@@ -1,0 +1,64 @@
+"""The control step as one kernel: a thread per env runs the recorded pipeline's stages in order, `substeps`
+times, then the stages after the substeps, each stage's body called once (per env), per element in a loop,
+or with one lane taking every item (kernels/threads.py). It is generated from the pipeline's recording, so it
+is the same step by construction: the same functions on the same arrays in the same order. Every array of
+the recording becomes one parameter, every scalar its own; the element counts and the substep count are
+literals, so the kernel is specialised per character and configuration (a module of its own each).
+
+One launch per control step instead of one per stage: on the CPU, where each launch costs microseconds,
+this is what small env counts wait on."""
+
+from __future__ import annotations
+
+import inspect
+
+import warp as wp
+
+from ..kernels.threads import generated
+
+
+def _call(stage, names: list[str]) -> list[str]:
+    """The statements of one stage inside the env's thread, its arguments named in `names`."""
+    kernel = stage.fused
+    args = ", ".join(names)
+    if kernel.threads == "env":
+        return [f"{kernel.key}(env, {args})"]
+    if kernel.threads == "element":
+        return [f"for element in range({stage.count}):", f"    {kernel.key}(env, element, {args})"]
+    return [f"{kernel.key}(env, 0, 1, {args})"]
+
+
+def control_step_kernel(substep: list, after: list, substeps: int):
+    """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with."""
+    namespace, params, values, index = {"wp": wp}, [], [], {}
+
+    def argument(value, annotation) -> str:
+        key = id(value) if isinstance(value, wp.array) else None
+        if key is not None and key in index:
+            return index[key]
+        name = f"a{len(params)}"
+        namespace[f"_t{len(params)}"] = annotation
+        params.append(f"{name}: _t{len(params)}")
+        values.append(value)
+        if key is not None:
+            index[key] = name
+        return name
+
+    def body(stages: list, indent: str) -> list[str]:
+        lines = []
+        for stage in stages:
+            kernel = stage.fused
+            if namespace.setdefault(kernel.key, kernel.body) is not kernel.body:
+                raise TypeError(f"two stages named {kernel.key}: the fused step calls its bodies by name")
+            lead = {"env": 1, "element": 2, "lane": 3}[kernel.threads]
+            annotations = [p.annotation for p in list(inspect.signature(kernel.body.func).parameters.values())[lead:]]
+            if len(annotations) != len(stage.args):
+                raise TypeError(f"{kernel.key}: recorded with {len(stage.args)} arguments, its body takes {len(annotations)}")
+            names = [argument(value, annotation) for value, annotation in zip(stage.args, annotations)]
+            lines += [indent + line for line in _call(stage, names)]
+        return lines
+
+    statements = ["env = wp.tid()", f"for substep in range({substeps}):"]
+    statements += body(substep, "    ") + body(after, "")
+    source = f"def control_step({', '.join(params)}):\n" + "".join(f"    {s}\n" for s in statements)
+    return wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False), values
