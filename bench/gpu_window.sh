@@ -4,7 +4,7 @@
 # .before: `git archive 50fd47a | tar -x -C .before`). Most wanted first, as the call may be cut short.
 # Writes under $OUT: pgs.txt (standing and fallen: the PGS one thread vs a block per env, env-major vs env-minor
 # arrays; first, as it also fills the kernel cache), the compare results JSON (ours
-# now and before against MuJoCo Warp, contacts on), profile_standing.txt and profile_fallen.txt (per-stage
+# now and before against MuJoCo Warp, contacts on), fused.txt (the fused control step, standing), profile_standing.txt and profile_fallen.txt (per-stage
 # time at 4096 envs), step_profile.txt (where a training env step's time goes). Training throughput is
 # gpu_segment.sh's, whose checkpoints come back too.
 # QUICK=1 times only the default PGS (block, env-major), compares without commit 50fd47a and profiles standing only.
@@ -17,17 +17,18 @@ python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
 export PYTHONPATH="$PWD:$PYTHONPATH"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 
+summary="
+import json, sys
+for run in json.loads(sys.stdin.read())['runs'].values():
+    print('fused' if run.get('fused') else run['pgs'], 'env-minor' if run['env_minor'] else 'env-major', run['state'],
+          run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')"
 limit=$((seconds / 7 > 120 ? seconds / 7 : 120))  # the first run compiles every kernel, however short the call
 variants=("--pgs block" "--pgs block --env-minor" "--pgs thread")
 [ "${QUICK:-0}" = 1 ] && variants=("--pgs block")  # QUICK=1: the CUDA default alone, for a call with little device time
 for variant in "${variants[@]}"; do
   for state in standing fallen; do
     timeout "$limit" python3 train.py bench physics --device cuda --envs 1024 4096 16384 --state "$state" --contacts \
-      --seconds 1 $variant --json | grep '^{' | tee -a "$out/pgs.txt" | python3 -c "
-import json, sys
-for run in json.loads(sys.stdin.read())['runs'].values():
-    print(run['pgs'], 'env-minor' if run['env_minor'] else 'env-major', run['state'], run['envs'],
-          round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')"
+      --seconds 1 $variant --json | grep '^{' | tee -a "$out/pgs.txt" | python3 -c "$summary"
     limit=$((seconds / 14 > 30 ? seconds / 14 : 30))  # 1024, 4096 and 16384 envs, each captured and timed for 1 s
   done
 done
@@ -45,6 +46,10 @@ engines=(warp-regail mujoco_warp warp-regail-before)
 timeout $((seconds / 6 * ${#engines[@]} + 10)) python3 -m bench.compare --engines "${engines[@]}" $order \
   --before .before --before-commit 50fd47a --commit "$commit" \
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 6 * ${#engines[@]}))
+
+# the fused control step (Simulator(fused=True): one kernel per control step, a thread per env), standing; it compiles first
+timeout $((seconds / 7 > 90 ? seconds / 7 : 90)) python3 train.py bench physics --device cuda --envs 1 64 1024 4096 16384 \
+  --contacts --seconds 1 --fused --json | grep '^{' | tee "$out/fused.txt" | python3 -c "$summary"
 
 states=(standing fallen)
 [ "${QUICK:-0}" = 1 ] && states=(standing)
