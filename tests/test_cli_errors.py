@@ -40,6 +40,8 @@ CASES = [
     ("train env.num_envs=0", 1, "config env.num_envs must be at least 1, got 0"),
     ("train env.physics_hz=20", 1, "env.physics_hz=20.0 is below env.control_hz=30.0: a control step needs at least one physics substep"),
     ("train env.pgs=warp", 1, "env.pgs='warp' is not one of 'auto', 'thread', 'block'"),
+    ("train env.threads=2", 1, "env.threads=2 needs to be 1, or more with env.fused=true"),
+    ("train env.threads=0 env.fused=true", 1, "env.threads=0 needs to be 1, or more with env.fused=true"),
     ("train train.max_samples=-5", 1, "config train.max_samples must be at least 1, got -5"),
     ("eval --run-dir RUN --envs 0", 2, "argument --envs: must be at least 1, got 0"),
     ("eval --run-dir RUN --seconds -1", 2, "argument --seconds: must be positive, got -1"),
@@ -105,6 +107,9 @@ CASES = [
     ("bench physics --block-dim 2048", 2, "argument --block-dim: must be at most 1024, got 2048"),
     ("bench physics --block-dim 0", 2, "argument --block-dim: must be at least 1, got 0"),
     ("bench physics --pgs warp", 2, "argument --pgs: invalid choice: 'warp'"),
+    ("bench physics --threads 2", 1, "--threads 2: needs --fused"),
+    ("bench physics --fused --threads 4 --envs 2 8", 1, "--threads 4: more than the 2 envs of a run"),
+    ("bench physics --fused --threads 0", 2, "argument --threads: must be at least 1, got 0"),
     ("bench walking", 2, "argument what: invalid choice: 'walking'"),
 ]
 if NO_GPU:

@@ -11,7 +11,7 @@ from warp_regail.sim.terrain import Terrain, TerrainConfig
 from warp_regail.tools.stress import lift_clear_of_ground
 
 
-def dropped(character, envs, device, fused, env_minor, rng_seed=1):
+def dropped(character, envs, device, fused, env_minor, threads=1, rng_seed=1):
     """Random poses inside the limits, just touching Perlin ground, a cube thrown at the torso, random targets at
     full gains (servo, joint-limit and contact rows in every solve)."""
     rng = np.random.default_rng(rng_seed)
@@ -22,7 +22,7 @@ def dropped(character, envs, device, fused, env_minor, rng_seed=1):
     gains = [np.tile(character.dof_array(gain), (envs, 1)) for gain in ("stiffness_max", "damping_max")]
     terrain = Terrain(TerrainConfig(kind="perlin"), envs, device)
     sim = Simulator(character, envs, device, timestep=1.0 / 120.0, substeps=4, contacts=True, terrain=terrain,
-                    projectiles=1, env_minor=env_minor, fused=fused)
+                    projectiles=1, env_minor=env_minor, fused=fused, threads=threads)
     q[:, 2] += terrain.surface(q[:, :3])[0]
     lift_clear_of_ground(sim, q, -0.005)
     sim.set_state(q, qd)
@@ -42,19 +42,26 @@ def step_results(sim, steps):
 @pytest.mark.parametrize("name, env_minor", [("humanoid", False), ("quadruped", True)])
 def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor):
     """From random states with contacts, joint limits and a cube: on the CPU five control steps of the fused kernel
-    are the same bits as the pipeline's launches; on CUDA (where the pipeline's PGS is the block kernel and the
+    (its 3 envs split over 2 threads) are the same bits as the pipeline's launches; on CUDA (where the pipeline's PGS is the block kernel and the
     compilers contract differently) one control step agrees to 1e-4 of the largest |q|, |qd|. Every env is in
     contact, so the solve's every kind of row ran."""
     character = load_character(name)
-    steps = 5 if not wp.get_device(device).is_cuda else 1
-    reference, fused = (step_results(dropped(character, 3, device, f, env_minor), steps) for f in (False, True))
+    cuda = wp.get_device(device).is_cuda
+    steps, threads = (1, 1) if cuda else (5, 2)
+    reference = step_results(dropped(character, 3, device, False, env_minor), steps)
+    fused = step_results(dropped(character, 3, device, True, env_minor, threads), steps)
     assert reference["contact_count"].min() > 0
     for key in reference:
         assert np.all(np.isfinite(reference[key])), key
-        if wp.get_device(device).is_cuda:
+        if cuda:
             if key in ("q", "qd"):
                 scale = np.abs(reference[key]).max()
                 assert np.abs(fused[key] - reference[key]).max() <= 1e-4 * scale, key
         else:
             assert np.array_equal(fused[key], reference[key]), key
 
+
+
+def test_threads_need_the_fused_step_on_the_cpu(device):
+    with pytest.raises(ValueError, match="threads=2 needs fused=True"):
+        Simulator(load_character("humanoid"), 4, device, threads=2)

@@ -38,6 +38,7 @@ class EnvConfig:
     pgs: str = "auto"  # the PGS kernel, Simulator(pgs=...): "thread", "block", or "auto" (block on CUDA, thread on CPU)
     env_minor: bool = False  # Simulator(env_minor=...): per-env arrays with the env index fastest in memory
     fused: bool = False  # Simulator(fused=...): the control step as one kernel (compiled per configuration, ~1 min on a CPU)
+    threads: int = 1  # Simulator(threads=...): with fused on the CPU, the envs stepped on this many cores
 
     def __post_init__(self):
         if self.physics_hz < self.control_hz:
@@ -45,6 +46,8 @@ class EnvConfig:
                              "a control step needs at least one physics substep")
         if self.pgs not in ("auto",) + PGS_VARIANTS:
             raise ValueError(f"env.pgs={self.pgs!r} is not one of 'auto', " + ", ".join(map(repr, PGS_VARIANTS)))
+        if self.threads < 1 or (self.threads > 1 and not self.fused):
+            raise ValueError(f"env.threads={self.threads} needs to be 1, or more with env.fused=true")
 
 
 @dataclass

@@ -104,7 +104,7 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
                            fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
                            speed_error_scale=t.speed_error_scale if t.speed_reward == "exp" else 0.0,
                            first_env=first_env, pgs=None if e.pgs == "auto" else e.pgs, env_minor=e.env_minor,
-                           fused=e.fused)
+                           fused=e.fused, threads=e.threads)
     return Env(character, clip, settings, device or config.device, config.seed if seed is None else seed)
 
 

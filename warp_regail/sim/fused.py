@@ -58,7 +58,7 @@ def control_step_kernel(substep: list, after: list, substeps: int):
             lines += [indent + line for line in _call(stage, names)]
         return lines
 
-    statements = ["env = wp.tid()", f"for substep in range({substeps}):"]
+    statements = ["env = first_env + wp.tid()", f"for substep in range({substeps}):"]
     statements += body(substep, "    ") + body(after, "")
-    source = f"def control_step({', '.join(params)}):\n" + "".join(f"    {s}\n" for s in statements)
+    source = f"def control_step(first_env: int, {', '.join(params)}):\n" + "".join(f"    {s}\n" for s in statements)
     return wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False), values

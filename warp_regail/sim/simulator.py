@@ -13,6 +13,8 @@ contacts with the terrain and with the links in the same metric. The validation 
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import torch
 import warp as wp
@@ -79,7 +81,8 @@ class Simulator(Oracle):
     `fused` runs a control step as one kernel, a thread per env running every stage's body in order (sim/fused.py,
     generated from the recorded launches; the thread PGS in place of the block one): bitwise the same step on the
     CPU, one launch instead of ~50 per substep; compiled per configuration (a minute on a CPU, cached after).
-    `substep()` still replays the separate launches.
+    `substep()` still replays the separate launches. `threads` (fused, CPU) splits the envs of a control step into
+    that many ranges, each stepped by a launch of its own on a thread of its own: the same step, on as many cores.
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -89,7 +92,7 @@ class Simulator(Oracle):
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
                  max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None,
-                 pgs: str | None = None, env_minor: bool = False, fused: bool = False):
+                 pgs: str | None = None, env_minor: bool = False, fused: bool = False, threads: int = 1):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -155,10 +158,16 @@ class Simulator(Oracle):
         self._velocities = pipeline.record_velocities(self)
         self._collision = pipeline.record_collision(self) if contacts else []
         self._control_step = self._substep * self.substeps + self._velocities
-        self.fused = bool(fused)
+        self.fused, self.threads, self._pool = bool(fused), int(threads), None
+        if self.threads != 1 and not (self.fused and not wp.get_device(self.device).is_cuda and 1 <= self.threads <= num_envs):
+            raise ValueError(f"threads={threads} needs fused=True, the CPU and 1 <= threads <= num_envs ({num_envs})")
         if self.fused:
             kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps)
-            self._control_step = [pipeline.launch(self, kernel, num_envs, args)]
+            bounds = np.linspace(0, num_envs, self.threads + 1).round().astype(int)
+            self._control_step = [pipeline.launch(self, kernel, int(end - first), [int(first)] + args)
+                                  for first, end in zip(bounds[:-1], bounds[1:])]
+            if self.threads > 1:  # Warp's CPU launches release the GIL: the env ranges run side by side
+                self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="warp_regail-step")
         self._graph = None
         self._stepped = False
         self._views = {}
@@ -256,7 +265,11 @@ class Simulator(Oracle):
         if self._graph is not None:
             wp.capture_launch(self._graph)
             return
-        self._run(self._control_step)  # the first step loads every module, so that a later capture records launches only
+        if self._pool is not None and self._stepped:
+            for done in [self._pool.submit(stage.launch) for stage in self._control_step]:
+                done.result()
+        else:
+            self._run(self._control_step)  # the first step loads every module, so that a later capture records launches only
         self._stepped = True
 
     @property

@@ -56,6 +56,16 @@ def check_device(device):
             raise input_error(f"--device {device}: no such CUDA device on this machine ({count} found); use --device cpu")
 
 
+def check_bench(args):
+    check_device(args.device)
+    if args.threads > 1 and not args.fused:
+        raise input_error(f"--threads {args.threads}: needs --fused (the envs of one fused kernel are what is split over threads)")
+    if args.threads > 1 and (args.device or "cpu").startswith("cuda"):
+        raise input_error(f"--threads {args.threads}: CPU only (on CUDA the envs are the GPU's threads)")
+    if args.threads > min(args.envs):
+        raise input_error(f"--threads {args.threads}: more than the {min(args.envs)} envs of a run")
+
+
 def cuda_device_count() -> int:
     """CUDA devices the driver sees, asked of libcuda directly: silent, and no warp or torch import."""
     import ctypes
@@ -405,5 +415,7 @@ def add_character_commands(commands, run: dict):
                        help="per-env arrays with the env index fastest in memory (Simulator(env_minor=True))")
     bench.add_argument("--fused", action="store_true",
                        help="the control step as one kernel per env (Simulator(fused=True); its first run compiles it)")
+    bench.add_argument("--threads", type=number(int, minimum=1), default=1,
+                       help="with --fused on the CPU: step the envs on this many cores (Simulator(threads=N))")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
-    bench.set_defaults(run=run["bench"], check=lambda args: check_device(args.device))
+    bench.set_defaults(run=run["bench"], check=check_bench)
