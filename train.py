@@ -255,7 +255,7 @@ def command_stress(args) -> dict:
 
     solver = {} if args.pgs_iterations is None else {"pgs_iterations": args.pgs_iterations}
     return stress(args.character, args.envs, args.steps, args.terrain, args.device, projectiles=args.projectiles,
-                  physics_hz=args.physics_hz, **solver)
+                  physics_hz=args.physics_hz, fused=args.fused, **solver)
 
 
 def command_validate(args) -> dict:

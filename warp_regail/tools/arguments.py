@@ -393,6 +393,7 @@ def add_character_commands(commands, run: dict):
     stress_test.add_argument("--projectiles", action="store_true", help="throw a cube at a random link of every env each second")
     stress_test.add_argument("--pgs-iterations", type=POSITIVE_INT, default=None, help="constraint solver sweeps per solve (default: the simulator's)")
     stress_test.add_argument("--physics-hz", type=POSITIVE_FLOAT, default=240.0, help="physics substeps per second (default 240)")
+    stress_test.add_argument("--fused", action="store_true", help="the control step as one kernel (Simulator(fused=True))")
     stress_test.add_argument("--device", default=None, help="cpu or cuda")
     stress_test.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     stress_test.set_defaults(run=run["stress"], check=lambda args: check_device(args.device))

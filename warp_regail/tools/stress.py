@@ -42,13 +42,15 @@ def lift_clear_of_ground(sim, q, clearance: float):
 
 
 def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "flat", device: str | None = None,
-           seed: int = 0, projectiles: bool = False, pgs_iterations: int = PGS_ITERATIONS, physics_hz: float = 240.0) -> dict:
-    """`steps` control steps of 1/30 s, each round(physics_hz / 30) substeps of h = 1 / physics_hz."""
+           seed: int = 0, projectiles: bool = False, pgs_iterations: int = PGS_ITERATIONS, physics_hz: float = 240.0,
+           fused: bool = False) -> dict:
+    """`steps` control steps of 1/30 s, each round(physics_hz / 30) substeps of h = 1 / physics_hz; `fused`: the
+    Simulator's fused control step."""
     character = load_character(character_name_or_path)
     field = Terrain(TerrainConfig(kind=terrain, seed=seed), envs, device)
     sim = Simulator(character, envs, device, contacts=True, terrain=field if terrain == "perlin" else None,
                     projectiles=int(projectiles), pgs_iterations=pgs_iterations, timestep=1.0 / physics_hz,
-                    substeps=max(1, round(physics_hz / 30.0)))
+                    substeps=max(1, round(physics_hz / 30.0)), fused=fused)
     rng = np.random.default_rng(seed)
     rest = np.tile(character.rest_q(), (envs, 1))
     rest[:, 2] += field.surface(np.zeros((envs, 3)))[0]
@@ -92,7 +94,7 @@ def stress(character_name_or_path: str, envs: int, steps: int, terrain: str = "f
             # the servo torque applied over each control step's last substep, against its limit
             worst_torque = max(worst_torque, float((sim.applied_torque[~bad].abs() / torque_limit).max()))
     return {"character": character.name, "envs": envs, "control_steps": steps, "env_steps": envs * steps,
-            "terrain": terrain, "device": sim.device, "physics_hz": physics_hz, "pgs_iterations": pgs_iterations, "cubes_thrown": throws, "nonfinite_envs": nonfinite,
+            "terrain": terrain, "device": sim.device, "physics_hz": physics_hz, "pgs_iterations": pgs_iterations, "fused": fused, "cubes_thrown": throws, "nonfinite_envs": nonfinite,
             "worst_penetration_m": max(max(deepest.values()), 0.0),
             **{f"worst_{kind}_penetration_m": max(value, 0.0) for kind, value in deepest.items()},
             "worst_limit_violation_rad": max(worst_limit, 0.0), "worst_torque_ratio": worst_torque,
