@@ -48,7 +48,7 @@ timeout $((seconds / 6 * ${#engines[@]} + 10)) python3 -m bench.compare --engine
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 6 * ${#engines[@]}))
 
 # the fused control step (Simulator(fused=True): one kernel per control step, a thread per env), standing; it compiles first
-timeout $((seconds / 7 > 90 ? seconds / 7 : 90)) python3 train.py bench physics --device cuda --envs 1 64 1024 4096 16384 \
+timeout $((seconds / 4 > 150 ? seconds / 4 : 150)) python3 train.py bench physics --device cuda --envs 1 64 1024 4096 16384 \
   --contacts --seconds 1 --fused --json | grep '^{' | tee "$out/fused.txt" | python3 -c "$summary"
 
 states=(standing fallen)
