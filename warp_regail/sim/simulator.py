@@ -38,6 +38,7 @@ JOINT_LIMIT_TOLERANCE = 0.05  # rad: what the joint-limit rows hold (pipeline.LI
 PGS_ITERATIONS = 20
 BLOCK_DIM_CUDA = 32  # threads per block on CUDA: ×2.25 over 256 at 4096 envs without contacts on an H100 (issue 13)
 BLOCK_DIM_DEFAULT = 256  # Warp's default (the only block size its CPU backend knows of)
+RANGES_PER_THREAD = 4  # Simulator(threads=...): env ranges per thread, for balance (envs differ in cost)
 PGS_VARIANTS = ("thread", "block")  # Simulator(pgs=...): one thread per env, or a block of threads per env
 
 
@@ -82,7 +83,8 @@ class Simulator(Oracle):
     generated from the recorded launches; the thread PGS in place of the block one): bitwise the same step on the
     CPU, one launch instead of ~50 per substep; compiled per configuration (a minute on a CPU, cached after).
     `substep()` still replays the separate launches. `threads` (fused, CPU) splits the envs of a control step into
-    that many ranges, each stepped by a launch of its own on a thread of its own: the same step, on as many cores.
+    RANGES_PER_THREAD ranges per thread, each stepped by a launch of its own, `threads` at a time: the same step,
+    on as many cores.
     """
 
     def __init__(self, character: Character | str, num_envs: int, device: str | None = None, timestep: float = 1.0 / 240.0,
@@ -163,7 +165,9 @@ class Simulator(Oracle):
             raise ValueError(f"threads={threads} needs fused=True, the CPU and 1 <= threads <= num_envs ({num_envs})")
         if self.fused:
             kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps)
-            bounds = np.linspace(0, num_envs, self.threads + 1).round().astype(int)
+            # With threads, more ranges than threads: a thread that drew cheap envs (standing, few rows) takes the next range.
+            ranges = 1 if self.threads == 1 else min(num_envs, RANGES_PER_THREAD * self.threads)
+            bounds = np.linspace(0, num_envs, ranges + 1).round().astype(int)
             self._control_step = [pipeline.launch(self, kernel, int(end - first), [int(first)] + args)
                                   for first, end in zip(bounds[:-1], bounds[1:])]
             if self.threads > 1:  # Warp's CPU launches release the GIL: the env ranges run side by side
