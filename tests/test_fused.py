@@ -22,7 +22,7 @@ def dropped(character, envs, device, fused, env_minor, threads=1, rng_seed=1):
     gains = [np.tile(character.dof_array(gain), (envs, 1)) for gain in ("stiffness_max", "damping_max")]
     terrain = Terrain(TerrainConfig(kind="perlin"), envs, device)
     sim = Simulator(character, envs, device, timestep=1.0 / 120.0, substeps=4, contacts=True, terrain=terrain,
-                    projectiles=1, env_minor=env_minor, fused=fused, threads=threads)
+                    projectiles=1, env_minor=env_minor, pgs="thread", fused=fused, threads=threads)
     q[:, 2] += terrain.surface(q[:, :3])[0]
     lift_clear_of_ground(sim, q, -0.005)
     sim.set_state(q, qd)
@@ -42,9 +42,9 @@ def step_results(sim, steps):
 @pytest.mark.parametrize("name, env_minor", [("humanoid", False), ("quadruped", True)])
 def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor):
     """From random states with contacts, joint limits and a cube: on the CPU five control steps of the fused kernel
-    (its 3 envs split over 2 threads) are the same bits as the pipeline's launches; on CUDA (where the pipeline's PGS is the block kernel and the
-    compilers contract differently) one control step agrees to 1e-4 of the largest |q|, |qd|. Every env is in
-    contact, so the solve's every kind of row ran."""
+    (its 3 envs split over 2 threads) are the same bits as the pipeline's launches; on CUDA, where the compiler
+    may contract the inlined arithmetic differently, one control step agrees to 1e-4 of the largest |q|, |qd|
+    (both with the thread PGS). Every env is in contact, so the solve's every kind of row ran."""
     character = load_character(name)
     cuda = wp.get_device(device).is_cuda
     steps, threads = (1, 1) if cuda else (5, 2)
