@@ -12,11 +12,13 @@ nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.
 # one bench per env count, so that a call cut short keeps the rows it finished; the first of each variant compiles
 for variant in pipeline fused; do
   flag=$([ "$variant" = fused ] && echo --fused)
+  limit=$((seconds / 3))  # the first compiles the variant's kernels
   for envs in 1 64 1024 4096 16384; do
-    timeout $((seconds / 4)) python3 train.py bench physics --device cuda --envs "$envs" --contacts --seconds 1 $flag \
+    timeout "$limit" python3 train.py bench physics --device cuda --envs "$envs" --contacts --seconds 1 $flag \
       --json | grep '^{' | tee -a "$out/$variant.txt" | python3 -c "
 import json, sys
 for run in json.loads(sys.stdin.read())['runs'].values():
     print(sys.argv[1], run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')" "$variant"
+    limit=$((seconds / 12))
   done
 done
