@@ -37,8 +37,8 @@ class EnvConfig:
     physics_hz: float = 240.0  # physics substeps per second: a control step is physics_hz / control_hz of them
     pgs: str = "auto"  # the PGS kernel, Simulator(pgs=...): "thread", "block", or "auto" (block on CUDA, thread on CPU)
     env_minor: bool = False  # Simulator(env_minor=...): per-env arrays with the env index fastest in memory
-    fused: bool = False  # Simulator(fused=...): the control step as one kernel (compiled per configuration, ~1 min on a CPU)
-    threads: int = 1  # Simulator(threads=...): with fused on the CPU, the envs stepped on this many cores
+    fused: bool = True  # on the CPU, the control step as one kernel (Simulator(fused=True)); CUDA runs the pipeline's graph
+    threads: int = 0  # on the CPU with fused, the envs stepped on this many cores; 0: this process's share of them
 
     def __post_init__(self):
         if self.physics_hz < self.control_hz:
@@ -46,8 +46,8 @@ class EnvConfig:
                              "a control step needs at least one physics substep")
         if self.pgs not in ("auto",) + PGS_VARIANTS:
             raise ValueError(f"env.pgs={self.pgs!r} is not one of 'auto', " + ", ".join(map(repr, PGS_VARIANTS)))
-        if self.threads < 1 or (self.threads > 1 and not self.fused):
-            raise ValueError(f"env.threads={self.threads} needs to be 1, or more with env.fused=true")
+        if self.threads < 0 or (self.threads > 1 and not self.fused):
+            raise ValueError(f"env.threads={self.threads} needs to be 0 (all cores) or 1, or more with env.fused=true")
 
 
 @dataclass

@@ -98,14 +98,20 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
     character = load_character(config.character)
     clip = training_clip(config, character)
     e, t = config.env, config.task
-    settings = EnvSettings(num_envs=num_envs or e.num_envs, control_hz=e.control_hz, timestep=1.0 / e.physics_hz,
+    num_envs = num_envs or e.num_envs
+    device = device or config.device
+    fused = e.fused and not device.startswith("cuda")  # on CUDA the pipeline's graph spreads an env's stages over lanes
+    # 0: this process's share of the cores (torchrun's ranks on this machine split them), at most one per env
+    cores = max(1, (os.cpu_count() or 1) // int(os.environ.get("LOCAL_WORLD_SIZE", "1")))
+    threads = min(e.threads or cores, num_envs) if fused else 1
+    settings = EnvSettings(num_envs=num_envs, control_hz=e.control_hz, timestep=1.0 / e.physics_hz,
                            episode_seconds=e.episode_seconds,
                            fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,
                            fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
                            speed_error_scale=t.speed_error_scale if t.speed_reward == "exp" else 0.0,
                            first_env=first_env, pgs=None if e.pgs == "auto" else e.pgs, env_minor=e.env_minor,
-                           fused=e.fused, threads=e.threads)
-    return Env(character, clip, settings, device or config.device, config.seed if seed is None else seed)
+                           fused=fused, threads=threads)
+    return Env(character, clip, settings, device, config.seed if seed is None else seed)
 
 
 def policy_file(run_dir: str) -> str | None:

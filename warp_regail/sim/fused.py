@@ -2,8 +2,9 @@
 times, then the stages after the substeps, each stage's body called once (per env), per element in a loop,
 or with one lane taking every item (kernels/threads.py). It is generated from the pipeline's recording, so it
 is the same step by construction: the same functions on the same arrays in the same order. Every array of
-the recording becomes one parameter, every scalar its own; the element counts and the substep count are
-literals, so the kernel is specialised per character and configuration (a module of its own each).
+the recording becomes one parameter, every scalar its own, the element and substep counts too: the kernel's
+source depends only on which stages run (contacts, cubes, momentum projection...), so the characters and
+configurations of one such set share one compiled kernel.
 
 One launch per control step instead of one per stage: on the CPU, where each launch costs microseconds,
 this is what small env counts wait on."""
@@ -17,14 +18,14 @@ import warp as wp
 from ..kernels.threads import generated
 
 
-def _call(stage, names: list[str]) -> list[str]:
-    """The statements of one stage inside the env's thread, its arguments named in `names`."""
+def _call(stage, names: list[str], count: str) -> list[str]:
+    """The statements of one stage inside the env's thread, its arguments named in `names`, its element count `count`."""
     kernel = stage.fused
     args = ", ".join(names)
     if kernel.threads == "env":
         return [f"{kernel.key}(env, {args})"]
     if kernel.threads == "element":
-        return [f"for element in range({stage.count}):", f"    {kernel.key}(env, element, {args})"]
+        return [f"for element in range({count}):", f"    {kernel.key}(env, element, {args})"]
     return [f"{kernel.key}(env, 0, 1, {args})"]
 
 
@@ -55,10 +56,11 @@ def control_step_kernel(substep: list, after: list, substeps: int):
             if len(annotations) != len(stage.args):
                 raise TypeError(f"{kernel.key}: recorded with {len(stage.args)} arguments, its body takes {len(annotations)}")
             names = [argument(value, annotation) for value, annotation in zip(stage.args, annotations)]
-            lines += [indent + line for line in _call(stage, names)]
+            count = argument(stage.count, int) if kernel.threads == "element" else ""
+            lines += [indent + line for line in _call(stage, names, count)]
         return lines
 
-    statements = ["env = first_env + wp.tid()", f"for substep in range({substeps}):"]
+    statements = ["env = first_env + wp.tid()", f"for substep in range({argument(substeps, int)}):"]
     statements += body(substep, "    ") + body(after, "")
     source = f"def control_step(first_env: int, {', '.join(params)}):\n" + "".join(f"    {s}\n" for s in statements)
     return wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False), values

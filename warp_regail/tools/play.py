@@ -27,17 +27,17 @@ SCENARIOS = {"forward": (1.2, 0.0, 0.0), "turn_left": (1.0, 90.0, 0.0), "backwar
 MIN_RATIO_SPEED = 0.25  # m/s: random goals are at least this fast, a speed ratio of a near-zero target means nothing
 
 
-def load_run(run_dir: str, num_envs: int, projectiles: int = 0, device: str | None = None, threads: int = 1) -> tuple:
+def load_run(run_dir: str, num_envs: int, projectiles: int = 0, device: str | None = None, threads: int | None = None) -> tuple:
     """The config, an env of `num_envs` and the policy (with normalisers) of a training run (its
     checkpoint) or of a shipped policy (`train.py ship`: policy.pt), on `device` (default: the config's);
-    `threads` > 1: the fused step on that many CPU cores (env.fused, env.threads; the same steps)."""
+    `threads`: the fused step on that many CPU cores (env.fused, env.threads; the same steps), None: the config's."""
     config_path = os.path.join(run_dir, "config.yaml")
     checkpoint = policy_file(run_dir)
     if not os.path.exists(config_path) or checkpoint is None:
         raise InputError(f"{run_dir}: neither a training run nor a shipped policy (config.yaml and {CHECKPOINT} or {POLICY} are needed)")
-    overrides = ([f"device={device}"] if device else []) + (["env.fused=true", f"env.threads={threads}"] if threads > 1 else [])
+    overrides = ([f"device={device}"] if device else []) + (["env.fused=true", f"env.threads={threads}"] if threads else [])
     config = load_config(config_path, overrides)
-    if threads > 1 and config.device.startswith("cuda"):
+    if threads and config.device.startswith("cuda"):
         raise InputError(f"--threads {threads}: CPU only, and {run_dir} runs on {config.device}")
     env = make_env(config, num_envs=num_envs, projectiles=projectiles)
     observations = env.reset()
@@ -186,7 +186,7 @@ def summary(result: dict, speed) -> dict:
 
 
 def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 10.0, speed: float | None = None, direction_deg: float | None = None,
-             seed: int = 0, threads: int = 1) -> dict:
+             seed: int = 0, threads: int | None = None) -> dict:
     """The paper's Fig. 8 measure over `seconds`-long episodes with the policy's mean action: goal speeds
     drawn in the range the run trained on at its last checkpoint (its goal curriculum; from
     MIN_RATIO_SPEED up) and directions within its turn range about each env's starting heading; or
