@@ -55,7 +55,7 @@ def _stage(f, threads: str, lanes: int = 1):
     wrapper = generated("\n".join(lines) + "\n", namespace, name, f.__module__)
     wrapper.__doc__ = f.__doc__
     kernel = wp.kernel(wrapper)
-    kernel.body, kernel.threads, kernel.lanes = body, threads, lanes
+    kernel.body, kernel.threads = body, threads
     return kernel
 
 
