@@ -81,7 +81,8 @@ class Simulator(Oracle):
     thread per env then loads one run of consecutive addresses instead of 32 scattered ones).
     `fused` runs a control step as one kernel, a thread per env running every stage's body in order (sim/fused.py,
     generated from the recorded launches; the thread PGS in place of the block one): bitwise the same step on the
-    CPU, one launch instead of ~50 per substep; compiled per configuration (a minute on a CPU, cached after).
+    CPU, one launch instead of ~50 per substep; one compiled kernel per set of stages that run (contacts, cubes...),
+    shared by characters and rates (about 9 s on a CPU, cached after).
     `substep()` still replays the separate launches. `threads` (fused, CPU) splits the envs of a control step into
     RANGES_PER_THREAD ranges per thread, each stepped by a launch of its own, `threads` at a time: the same step,
     on as many cores.
@@ -270,8 +271,7 @@ class Simulator(Oracle):
             wp.capture_launch(self._graph)
             return
         if self._pool is not None and self._stepped:
-            for done in [self._pool.submit(stage.launch) for stage in self._control_step]:
-                done.result()
+            list(self._pool.map(pipeline.Stage.launch, self._control_step))
         else:
             self._run(self._control_step)  # the first step loads every module, so that a later capture records launches only
         self._stepped = True
