@@ -7,7 +7,13 @@ source depends only on which stages run (contacts, cubes, momentum projection...
 configurations of one such set share one compiled kernel.
 
 One launch per control step instead of one per stage: on the CPU, where each launch costs microseconds,
-this is what small env counts wait on."""
+this is what small env counts wait on.
+
+With `lanes`, a block of threads per env instead (a tiled launch, wp.block_dim() lanes): an element stage's
+elements and a lane stage's items are spread over the lanes, a per-env stage runs on lane 0, and a block
+barrier follows every stage, since the next one reads what other lanes wrote. Each element and item is
+computed as by one thread, so the lanes change where the work runs, not its bits. On the CPU a block is one
+lane unless wp.config.enable_cpu_blocks (Warp then runs the lanes as fibers, switching at the barriers)."""
 
 from __future__ import annotations
 
@@ -18,20 +24,36 @@ import warp as wp
 from ..kernels.threads import generated
 
 
-def _call(stage, names: list[str], count: str) -> list[str]:
-    """The statements of one stage inside the env's thread, its arguments named in `names`, its element count `count`."""
+@wp.func_native("WP_TILE_SYNC();")
+def block_barrier():
+    """__syncthreads() on CUDA; on the CPU a fiber switch when the block has more than one lane, else nothing."""
+    ...
+
+
+def _call(stage, names: list[str], count: str, block: bool) -> list[str]:
+    """The statements of one stage inside the env's thread (or block), its arguments named in `names`, its
+    element count `count`."""
     kernel = stage.fused
     args = ", ".join(names)
+    if not block:
+        if kernel.threads == "env":
+            return [f"{kernel.key}(env, {args})"]
+        if kernel.threads == "element":
+            return [f"for element in range({count}):", f"    {kernel.key}(env, element, {args})"]
+        return [f"{kernel.key}(env, 0, 1, {args})"]
     if kernel.threads == "env":
-        return [f"{kernel.key}(env, {args})"]
-    if kernel.threads == "element":
-        return [f"for element in range({count}):", f"    {kernel.key}(env, element, {args})"]
-    return [f"{kernel.key}(env, 0, 1, {args})"]
+        lines = ["if lane == 0:", f"    {kernel.key}(env, {args})"]
+    elif kernel.threads == "element":
+        lines = [f"for element in range(lane, {count}, lanes):", f"    {kernel.key}(env, element, {args})"]
+    else:
+        lines = [f"{kernel.key}(env, lane, lanes, {args})"]
+    return lines + ["block_barrier()"]
 
 
-def control_step_kernel(substep: list, after: list, substeps: int):
-    """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with."""
-    namespace, params, values, index = {"wp": wp}, [], [], {}
+def control_step_kernel(substep: list, after: list, substeps: int, block: bool = False):
+    """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with;
+    `block`: a block of lanes per env, to be launched tiled (wp.launch_tiled, dim the envs)."""
+    namespace, params, values, index = {"wp": wp, "block_barrier": block_barrier}, [], [], {}
 
     def argument(value, annotation) -> str:
         key = id(value) if isinstance(value, wp.array) else None
@@ -57,10 +79,14 @@ def control_step_kernel(substep: list, after: list, substeps: int):
                 raise TypeError(f"{kernel.key}: recorded with {len(stage.args)} arguments, its body takes {len(annotations)}")
             names = [argument(value, annotation) for value, annotation in zip(stage.args, annotations)]
             count = argument(stage.count, int) if kernel.threads == "element" else ""
-            lines += [indent + line for line in _call(stage, names, count)]
+            lines += [indent + line for line in _call(stage, names, count, block)]
         return lines
 
-    statements = ["env = first_env + wp.tid()", f"for substep in range({argument(substeps, int)}):"]
+    if block:
+        statements = ["block, lane = wp.tid()", "env = first_env + block", "lanes = wp.block_dim()"]
+    else:
+        statements = ["env = first_env + wp.tid()"]
+    statements.append(f"for substep in range({argument(substeps, int)}):")
     statements += body(substep, "    ") + body(after, "")
     source = f"def control_step(first_env: int, {', '.join(params)}):\n" + "".join(f"    {s}\n" for s in statements)
     return wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False), values

@@ -57,16 +57,21 @@ def launch_elements(sim, kernel, count, inputs, outputs=()) -> Stage:
     return Stage(command, kernel, args, count)
 
 
+def launch_blocks(sim, kernel, num_envs: int, lanes: int, inputs, outputs=(), fused=None) -> Stage:
+    """A kernel of a block of `lanes` threads per env (wp.launch_tiled; one lane on the CPU unless
+    wp.config.enable_cpu_blocks)."""
+    args = list(inputs) + list(outputs)
+    command = wp.launch_tiled(kernel, dim=num_envs, inputs=args, device=sim.device, record_cmd=True, block_dim=lanes)
+    return Stage(command, kernel, args, fused=fused)
+
+
 def launch_pgs(sim, inputs, outputs) -> Stage:
     """The solve's PGS: one thread per env (sim.pgs "thread"), or one block of constraints.PGS_LANES threads per
     env ("block"), whose kernel is built for the row capacity."""
     if sim.pgs == "thread":
         return launch(sim, constraints.projected_gauss_seidel, sim.num_envs, inputs, outputs)
-    kernel = constraints.projected_gauss_seidel_block(sim.row_active.shape[1])
-    args = list(inputs) + list(outputs)
-    command = wp.launch_tiled(kernel, dim=sim.num_envs, inputs=args, device=sim.device, record_cmd=True,
-                              block_dim=constraints.PGS_LANES)
-    return Stage(command, kernel, args, fused=constraints.projected_gauss_seidel)
+    return launch_blocks(sim, constraints.projected_gauss_seidel_block(sim.row_active.shape[1]), sim.num_envs,
+                         constraints.PGS_LANES, inputs, outputs, fused=constraints.projected_gauss_seidel)
 
 
 def record_kinematics(sim) -> list:

@@ -38,6 +38,7 @@ JOINT_LIMIT_TOLERANCE = 0.05  # rad: what the joint-limit rows hold (pipeline.LI
 PGS_ITERATIONS = 20
 BLOCK_DIM_CUDA = 32  # threads per block on CUDA: ×2.25 over 256 at 4096 envs without contacts on an H100 (issue 13)
 BLOCK_DIM_DEFAULT = 256  # Warp's default (the only block size its CPU backend knows of)
+MAX_LANES = 1024  # Simulator(lanes=...): a CUDA block's most threads
 RANGES_PER_THREAD = 4  # Simulator(threads=...): env ranges per thread, for balance (envs differ in cost)
 PGS_VARIANTS = ("thread", "block")  # Simulator(pgs=...): one thread per env, or a block of threads per env
 
@@ -83,7 +84,9 @@ class Simulator(Oracle):
     generated from the recorded launches; the thread PGS in place of the block one): bitwise the same step on the
     CPU, one launch instead of ~50 per substep; one compiled kernel per set of stages that run (contacts, cubes...),
     shared by characters and rates (about 9 s on a CPU, cached after).
-    `substep()` still replays the separate launches. `threads` (fused, CPU) splits the envs of a control step into
+    `substep()` still replays the separate launches. `lanes` (fused) runs it with a block of that many threads per
+    env instead of one thread (sim/fused.py: elements and row items over the lanes, a barrier after each stage;
+    the same bits); on the CPU one lane unless wp.config.enable_cpu_blocks. `threads` (fused, CPU) splits the envs of a control step into
     RANGES_PER_THREAD ranges per thread, each stepped by a launch of its own, `threads` at a time: the same step,
     on as many cores.
     """
@@ -95,7 +98,8 @@ class Simulator(Oracle):
                  ground_normal=(0.0, 0.0, 1.0), ground_offset: float = 0.0, friction: float = 1.0, self_collision: bool = True,
                  contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
                  max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None,
-                 pgs: str | None = None, env_minor: bool = False, fused: bool = False, threads: int = 1):
+                 pgs: str | None = None, env_minor: bool = False, fused: bool = False, threads: int = 1,
+                 lanes: int | None = None):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -164,12 +168,16 @@ class Simulator(Oracle):
         self.fused, self.threads, self._pool = bool(fused), int(threads), None
         if self.threads != 1 and not (self.fused and not wp.get_device(self.device).is_cuda and 1 <= self.threads <= num_envs):
             raise ValueError(f"threads={threads} needs fused=True, the CPU and 1 <= threads <= num_envs ({num_envs})")
+        self.lanes = lanes
+        if lanes is not None and not (self.fused and 1 <= lanes <= MAX_LANES):
+            raise ValueError(f"lanes={lanes} needs fused=True and 1 <= lanes <= {MAX_LANES}")
         if self.fused:
-            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps)
+            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block=lanes is not None)
             # With threads, more ranges than threads: a thread that drew cheap envs (standing, few rows) takes the next range.
             ranges = 1 if self.threads == 1 else min(num_envs, RANGES_PER_THREAD * self.threads)
             bounds = np.linspace(0, num_envs, ranges + 1).round().astype(int)
-            self._control_step = [pipeline.launch(self, kernel, int(end - first), [int(first)] + args)
+            self._control_step = [pipeline.launch(self, kernel, int(end - first), [int(first)] + args) if lanes is None
+                                  else pipeline.launch_blocks(self, kernel, int(end - first), lanes, [int(first)] + args)
                                   for first, end in zip(bounds[:-1], bounds[1:])]
             if self.threads > 1:  # Warp's CPU launches release the GIL: the env ranges run side by side
                 self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="warp_regail-step")

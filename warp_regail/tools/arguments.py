@@ -62,6 +62,8 @@ def check_bench(args):
         raise input_error(f"--threads {args.threads}: needs --fused (the envs of one fused kernel are what is split over threads)")
     if args.threads > 1 and (args.device or "cpu").startswith("cuda"):
         raise input_error(f"--threads {args.threads}: CPU only (on CUDA the envs are the GPU's threads)")
+    if args.lanes is not None and not args.fused:
+        raise input_error(f"--lanes {args.lanes}: needs --fused (the lanes are those of the fused kernel's block per env)")
     if args.threads > min(args.envs):
         raise input_error(f"--threads {args.threads}: more than the {min(args.envs)} envs of a run")
 
@@ -422,5 +424,7 @@ def add_character_commands(commands, run: dict):
                        help="the control step as one kernel per env (Simulator(fused=True); its first run compiles it)")
     bench.add_argument("--threads", type=number(int, minimum=1), default=1,
                        help="with --fused on the CPU: step the envs on this many cores (Simulator(threads=N))")
+    bench.add_argument("--lanes", type=number(int, minimum=1, maximum=1024), default=None,
+                       help="with --fused: a block of this many threads per env instead of one (Simulator(lanes=L))")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=run["bench"], check=check_bench)
