@@ -44,7 +44,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import lower_solve, lower_transpose_solve, upper_solve
-from .threads import per_env, per_lane
+from .threads import per_block, per_env, per_lane
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
@@ -521,11 +521,14 @@ def projected_gauss_seidel_block(capacity: int):
 
     Writing a tile element is a block barrier (Warp syncs after it), so every lane runs the scalar update of
     a row and writes the same values, and reads all a row needs before the barriers of the reduction. On CPU
-    the block is one lane unless wp.config.enable_cpu_blocks."""
+    the block is one lane unless wp.config.enable_cpu_blocks. A per_block stage: the fused control step with
+    lanes runs its body on the env's block."""
     size = -(-capacity // PGS_TILE_GRANULE) * PGS_TILE_GRANULE
 
-    @wp.kernel(name="projected_gauss_seidel_block", module="unique", enable_backward=False)
-    def kernel(
+    def projected_gauss_seidel_block(
+        env: int,
+        lane: int,
+        lanes: int,
         row_index: wp.array2d(dtype=int),
         row_count: wp.array(dtype=int),
         row_bias: wp.array2d(dtype=float),
@@ -542,11 +545,9 @@ def projected_gauss_seidel_block(capacity: int):
         residual: wp.array2d(dtype=float),  # unused: the lanes sum each row's residual anew
         row_impulse: wp.array2d(dtype=float),
     ):
-        env, lane = wp.tid()
         if rows_changed[env] == 0:
             return
         n = row_count[env]
-        lanes = wp.block_dim()
         gathered = wp.tile_zeros(shape=size, dtype=float, storage="shared")
         for a in range(n):
             gathered[a] = row_impulse[env, row_index[env, a]]
@@ -583,4 +584,4 @@ def projected_gauss_seidel_block(capacity: int):
         for a in range(lane, n, lanes):
             row_impulse[env, row_index[env, a]] = gathered[a]
 
-    return kernel
+    return per_block(projected_gauss_seidel_block)

@@ -6,7 +6,8 @@ control step (sim/fused.py), where an env's thread loops over the elements and t
 that calls it. Per element, the kernel is launched over (num_envs, count) for env-major arrays (an env's
 elements on consecutive threads) or (count, num_envs) for env-minor ones (sim/model.per_env_zeros: consecutive
 envs on consecutive threads, the element the same across a warp), so that a warp's load is one run of
-consecutive addresses in either layout; its last argument says which."""
+consecutive addresses in either layout; its last argument says which. `per_block` is for a stage whose lanes
+work together (tiles, barriers): a block of threads per env."""
 
 import inspect
 import linecache
@@ -24,6 +25,7 @@ WRAPPERS = {
         "    body(first, second, {args})",
     )),
     "lane": (("env", "lane", "lanes"), "", ("env, lane = wp.tid()", "body(env, lane, {lanes}, {args})")),
+    "block": (("env", "lane", "lanes"), "", ("env, lane = wp.tid()", "body(env, lane, wp.block_dim(), {args})")),
 }
 
 
@@ -38,7 +40,7 @@ def generated(source: str, namespace: dict, name: str, module: str):
     return function
 
 
-def _stage(f, threads: str, lanes: int = 1):
+def _stage(f, threads: str, lanes: int = 1, module=None):
     lead, extra, statements = WRAPPERS[threads]
     parameters = list(inspect.signature(f).parameters.values())
     named = [p.name for p in parameters[:len(lead)]]
@@ -47,14 +49,14 @@ def _stage(f, threads: str, lanes: int = 1):
     parameters = parameters[len(lead):]
     name = f.__name__
     f.__qualname__ = f"{name}_body"  # the Warp function's key: the kernel keeps the stage's name
-    body = wp.func(f)
+    body = wp.func(f, module=module)
     namespace = {"wp": wp, "body": body, **{f"_t{i}": p.annotation for i, p in enumerate(parameters)}}
     args = ", ".join(p.name for p in parameters)
     signature = ", ".join(f"{p.name}: _t{i}" for i, p in enumerate(parameters))
     lines = [f"def {name}({signature}{extra}):"] + ["    " + s.format(args=args, lanes=lanes) for s in statements]
     wrapper = generated("\n".join(lines) + "\n", namespace, name, f.__module__)
     wrapper.__doc__ = f.__doc__
-    kernel = wp.kernel(wrapper)
+    kernel = wp.kernel(wrapper, module=module)
     kernel.body, kernel.threads = body, threads
     return kernel
 
@@ -72,3 +74,10 @@ def per_element(f):
 def per_lane(lanes: int):
     """f(env, lane, lanes, ...): a kernel over (num_envs, lanes) threads, lane l taking every lanes-th item."""
     return lambda f: _stage(f, "lane", lanes)
+
+
+def per_block(f):
+    """f(env, lane, lanes, ...) for a block of threads per env, launched tiled (wp.launch_tiled, dim num_envs):
+    its lanes may share tiles and meet at barriers. In a module of its own ("unique"), for the bodies built per
+    compile-time size."""
+    return _stage(f, "block", module="unique")

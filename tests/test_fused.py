@@ -12,7 +12,7 @@ from warp_regail.sim.terrain import Terrain, TerrainConfig
 from warp_regail.tools.stress import lift_clear_of_ground
 
 
-def dropped(character, envs, device, fused, env_minor, threads=1, rng_seed=1, lanes=None):
+def dropped(character, envs, device, fused, env_minor, threads=1, rng_seed=1, lanes=None, pgs="thread"):
     """Random poses inside the limits, just touching Perlin ground, a cube thrown at the torso, random targets at
     full gains (servo, joint-limit and contact rows in every solve)."""
     rng = np.random.default_rng(rng_seed)
@@ -23,7 +23,7 @@ def dropped(character, envs, device, fused, env_minor, threads=1, rng_seed=1, la
     gains = [np.tile(character.dof_array(gain), (envs, 1)) for gain in ("stiffness_max", "damping_max")]
     terrain = Terrain(TerrainConfig(kind="perlin"), envs, device)
     sim = Simulator(character, envs, device, timestep=1.0 / 120.0, substeps=4, contacts=True, terrain=terrain,
-                    projectiles=1, env_minor=env_minor, pgs="thread", fused=fused, threads=threads, lanes=lanes,
+                    projectiles=1, env_minor=env_minor, pgs=pgs, fused=fused, threads=threads, lanes=lanes,
                     block_dim=1 if lanes and not wp.get_device(device).is_cuda else None)
     q[:, 2] += terrain.surface(q[:, :3])[0]
     lift_clear_of_ground(sim, q, -0.005)
@@ -41,27 +41,30 @@ def step_results(sim, steps):
             "cube": sim.projectile_transform.cpu().numpy()}
 
 
-@pytest.mark.parametrize("name, env_minor, lanes", [("humanoid", False, None), ("quadruped", True, None),
-                                                    ("humanoid", False, 4)])
-def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes):
+@pytest.mark.parametrize("name, env_minor, lanes, pgs", [("humanoid", False, None, "thread"), ("quadruped", True, None, "thread"),
+                                                         ("humanoid", False, 4, "thread"), ("quadruped", False, 4, "block")])
+def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes, pgs):
     """From random states with contacts, joint limits and a cube: on the CPU five control steps of the fused kernel
-    (its 3 envs split over 2 threads) are the same bits as the pipeline's launches; on CUDA, where the compiler
+    (its 3 envs split over 2 threads, without lanes) are the same bits as the pipeline's launches; on CUDA, where the compiler
     may contract the inlined arithmetic differently, one control step agrees to 1e-4 of the largest |q|, |qd|
     (both with the thread PGS). Every env is in contact, so the solve's every kind of row ran. With `lanes`, a
     block per env (4 lanes on the CPU, as fibers: a stage that read another lane's output before the barrier
-    would read stale values; a warp on CUDA)."""
+    would read stale values; a warp on CUDA); with the block PGS too, whose lanes sum the residuals in another
+    order, within 1e-4 also on the CPU."""
     character = load_character(name)
     cuda = wp.get_device(device).is_cuda
-    steps, threads = (1, 1) if cuda else (5, 2)
+    # Warp's CPU blocks share one arena (Simulator refuses threads with lanes); contacts amplify the block
+    # PGS's rounding within a few steps (6 steps: 1e-2 of qd), so it is compared after one.
+    steps, threads = (1, 1) if cuda or pgs == "block" else (5, 1 if lanes else 2)
     if lanes and cuda:
         lanes = 32
     reference = step_results(dropped(character, 3, device, False, env_minor), steps)
     with cpu_block_lanes(lanes or 1):
-        fused = step_results(dropped(character, 3, device, True, env_minor, threads, lanes=lanes), steps)
+        fused = step_results(dropped(character, 3, device, True, env_minor, threads, lanes=lanes, pgs=pgs), steps)
     assert reference["contact_count"].min() > 0
     for key in reference:
         assert np.all(np.isfinite(reference[key])), key
-        if cuda:
+        if cuda or pgs == "block":
             if key in ("q", "qd"):
                 scale = np.abs(reference[key]).max()
                 assert np.abs(fused[key] - reference[key]).max() <= 1e-4 * scale, key
@@ -73,6 +76,11 @@ def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes
 def test_threads_need_the_fused_step_on_the_cpu(device):
     with pytest.raises(ValueError, match="threads=2 needs fused=True"):
         Simulator(load_character("humanoid"), 4, device, threads=2)
+
+
+def test_lanes_do_not_run_on_cpu_threads():
+    with pytest.raises(ValueError, match="threads=2 with lanes=4: Warp's CPU blocks share one shared-memory arena"):
+        Simulator(load_character("humanoid"), 4, "cpu", fused=True, threads=2, lanes=4)
 
 
 @pytest.mark.parametrize("fused, lanes", [(False, 32), (True, 0), (True, 2048)])

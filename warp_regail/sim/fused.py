@@ -10,9 +10,11 @@ One launch per control step instead of one per stage: on the CPU, where each lau
 this is what small env counts wait on.
 
 With `lanes`, a block of threads per env instead (a tiled launch, wp.block_dim() lanes): an element stage's
-elements and a lane stage's items are spread over the lanes, a per-env stage runs on lane 0, and a block
-barrier follows every stage, since the next one reads what other lanes wrote. Each element and item is
-computed as by one thread, so the lanes change where the work runs, not its bits. On the CPU a block is one
+elements and a lane stage's items are spread over the lanes, a per-env stage runs on lane 0, a block stage
+(the block PGS) on all of them together, and a block barrier follows every stage, since the next one reads
+what other lanes wrote. Each element and item is
+computed as by one thread, so the lanes change where the work runs, not its bits; only the block PGS sums
+a row's residual across the lanes, in another order than the thread PGS. On the CPU a block is one
 lane unless wp.config.enable_cpu_blocks (Warp then runs the lanes as fibers, switching at the barriers)."""
 
 from __future__ import annotations
@@ -30,10 +32,16 @@ def block_barrier():
     ...
 
 
+def _kernel(stage, block: bool):
+    """The kernel whose body runs a stage in the fused step: with a block per env a block stage's own (the
+    block PGS), else the stage's `fused` one (the thread PGS in a thread per env)."""
+    return stage.kernel if block and stage.kernel.threads == "block" else stage.fused
+
+
 def _call(stage, names: list[str], count: str, block: bool) -> list[str]:
     """The statements of one stage inside the env's thread (or block), its arguments named in `names`, its
     element count `count`."""
-    kernel = stage.fused
+    kernel = _kernel(stage, block)
     args = ", ".join(names)
     if not block:
         if kernel.threads == "env":
@@ -70,10 +78,10 @@ def control_step_kernel(substep: list, after: list, substeps: int, block: bool =
     def body(stages: list, indent: str) -> list[str]:
         lines = []
         for stage in stages:
-            kernel = stage.fused
+            kernel = _kernel(stage, block)
             if namespace.setdefault(kernel.key, kernel.body) is not kernel.body:
                 raise TypeError(f"two stages named {kernel.key}: the fused step calls its bodies by name")
-            lead = {"env": 1, "element": 2, "lane": 3}[kernel.threads]
+            lead = {"env": 1, "element": 2, "lane": 3, "block": 3}[kernel.threads]
             annotations = [p.annotation for p in list(inspect.signature(kernel.body.func).parameters.values())[lead:]]
             if len(annotations) != len(stage.args):
                 raise TypeError(f"{kernel.key}: recorded with {len(stage.args)} arguments, its body takes {len(annotations)}")

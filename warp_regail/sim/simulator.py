@@ -171,6 +171,9 @@ class Simulator(Oracle):
         self.lanes = lanes
         if lanes is not None and not (self.fused and 1 <= lanes <= MAX_LANES):
             raise ValueError(f"lanes={lanes} needs fused=True and 1 <= lanes <= {MAX_LANES}")
+        if lanes is not None and self.threads > 1:  # the block PGS's tiles would overflow it (measured: an abort)
+            raise ValueError(f"threads={threads} with lanes={lanes}: Warp's CPU blocks share one shared-memory arena, "
+                             "so their launches cannot run side by side")
         if self.fused:
             kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block=lanes is not None)
             # With threads, more ranges than threads: a thread that drew cheap envs (standing, few rows) takes the next range.
