@@ -55,11 +55,12 @@ def our_rows(engine: str, tree: str, commit: str, envs: list[int], contacts: boo
     module = "warp_regail.tools.bench" if os.path.exists(os.path.join(tree, "warp_regail", "tools", "bench.py")) else "bench.physics"
     argv = [sys.executable, "-m", module, "--device", args.device, "--envs", *map(str, envs), "--seconds", str(args.seconds)]
     argv += ["--contacts", "--terrain", "flat"] if contacts else []
-    argv += ["--env-minor"] if engine == "warp-regail" and args.env_minor else []  # the before tree has no such flag
+    argv += shlex.split(args.flags) if engine == "warp-regail" else []  # the before tree may lack them
     command = f"(cd {os.path.relpath(tree, ROOT)} && {shlex.join(['python', *argv[1:]])})"
     return [{"engine": engine, "envs": run["envs"], "contacts": run["contacts"], "substeps_per_s": run["env_substeps_per_s"],
              "device_name": run["device_name"], "command": command, "commit": commit,
-             "control_steps": run["control_steps"], "seconds": run["seconds"], "env_minor": run.get("env_minor", False)}
+             "control_steps": run["control_steps"], "seconds": run["seconds"], "env_minor": run.get("env_minor", False),
+             "fused": run.get("fused", False), "lanes": run.get("lanes")}
             for run in run_json_lines(argv, tree, timeout)]
 
 
@@ -107,7 +108,7 @@ def main():
     parser.add_argument("--contacts", choices=["off", "on"], nargs="+", default=["off", "on"], help="flat-ground contacts")
     parser.add_argument("--device", default="cuda")
     parser.add_argument("--seconds", type=float, default=1.0, help="timed seconds per point")
-    parser.add_argument("--env-minor", action="store_true", help="the warp-regail rows with env-minor arrays (bench --env-minor)")
+    parser.add_argument("--flags", default="", help="bench flags of the warp-regail rows, as --flags='--fused --lanes 32'")
     parser.add_argument("--before", help="an older commit's tree, for the warp-regail-before rows")
     parser.add_argument("--commit", default=tree_commit(ROOT), help="this tree's commit (default: git, if there is a .git)")
     parser.add_argument("--before-commit", default="unknown", help="the --before tree's commit")

@@ -43,7 +43,7 @@ PY
 )
 engines=(warp-regail mujoco_warp warp-regail-before)
 [ "${QUICK:-0}" = 1 ] && engines=(warp-regail mujoco_warp)
-timeout $((seconds / 6 * ${#engines[@]} + 10)) python3 -m bench.compare --engines "${engines[@]}" $order \
+timeout $((seconds / 6 * ${#engines[@]} + 10)) python3 -m bench.compare --engines "${engines[@]}" --flags="$order" \
   --before .before --before-commit 50fd47a --commit "$commit" \
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 6)) --budget $((seconds / 6 * ${#engines[@]}))
 
