@@ -1,25 +1,33 @@
 #!/usr/bin/env bash
 # The fused control step against the pipeline's launches on one GPU, in one call: `bash .device/run.sh bash
 # bench/gpu_fused.sh [SECONDS]` (no carry beyond .device/run.sh). Humanoid standing on flat ground, contacts on,
-# h = 1/240 s, 1 to 16384 envs: the pipeline, the fused kernel with a thread per env, and with a warp per env
-# (--lanes 32). Writes $OUT/pipeline.txt, $OUT/fused.txt and $OUT/lanes32.txt (a bench JSON line per env count),
-# a table to stdout.
+# h = 1/240 s: the pipeline, the fused kernel with a thread per env (fused) and with a warp per env (lanes32, its
+# PGS the block one). 4096 envs for each first (the first run of a variant compiles its kernels, which may take
+# minutes for a whole control step in one kernel), then 1, 64, 1024 and 16384; every run stops at the call's
+# deadline. Writes $OUT/pipeline.txt, $OUT/fused.txt and $OUT/lanes32.txt (a bench JSON line per run), a table
+# to stdout. DEVICE=cpu FIRST=1 runs the same on the CPU (a check of the script).
 set -uo pipefail
-seconds=${1:-300}
+seconds=${1:-540}
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
-export PYTHONPATH="$PWD:$PYTHONPATH"
+export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
-# one bench per env count, so that a call cut short keeps the rows it finished; the first of each variant compiles
-for variant in pipeline fused lanes32; do
-  case $variant in pipeline) flag= ;; fused) flag=--fused ;; lanes32) flag="--fused --lanes 32" ;; esac
-  limit=$((seconds / 5))  # the first compiles the variant's kernels
-  for envs in 1 64 1024 4096 16384; do
-    timeout "$limit" python3 train.py bench physics --device cuda --envs "$envs" --contacts --seconds 1 $flag \
-      --json | grep '^{' | tee -a "$out/$variant.txt" | python3 -c "
+deadline=$((SECONDS + seconds))
+declare -A flags=([pipeline]="" [fused]="--fused" [lanes32]="--fused --lanes 32")
+run() {  # variant envs cap: one bench, cut at the cap or at the deadline
+  local left=$((deadline - SECONDS)); local limit=$(($3 < left ? $3 : left))
+  [ "$limit" -le 5 ] && { echo "$1 $2: skipped, the call's time is spent"; return; }
+  timeout "$limit" python3 train.py bench physics --device "${DEVICE:-cuda}" --envs "$2" --contacts --seconds 1 ${flags[$1]} \
+    --json | grep '^{' | tee -a "$out/$1.txt" | python3 -c "
 import json, sys
-for run in json.loads(sys.stdin.read())['runs'].values():
-    print(sys.argv[1], run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')" "$variant"
-    limit=$((seconds / 20))
-  done
+text = sys.stdin.read()
+if not text:
+    sys.exit(1)
+for run in json.loads(text)['runs'].values():
+    print(sys.argv[1], run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')" "$1" \
+    || echo "$1 $2: no result within ${limit} s"
+}
+for variant in pipeline lanes32 fused; do run "$variant" "${FIRST:-4096}" $((seconds / 3)); done
+for envs in 1 16384 64 1024; do
+  for variant in pipeline lanes32 fused; do run "$variant" "$envs" 25; done
 done

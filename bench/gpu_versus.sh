@@ -11,7 +11,7 @@ seconds=${3:-420}
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
 python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
-export PYTHONPATH="$PWD:$PYTHONPATH"
+export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 timeout "$seconds" python3 -m bench.compare --engines warp-regail mujoco_warp --flags="$flags" --commit "$commit" \
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 2 - 5)) --budget $((seconds - 10))
