@@ -42,22 +42,21 @@ def step_results(sim, steps):
 
 
 @pytest.mark.parametrize("name, env_minor, lanes, pgs", [("humanoid", False, None, "thread"), ("quadruped", True, None, "thread"),
-                                                         ("humanoid", False, 4, "thread"), ("quadruped", False, 4, "block")])
+                                                         ("humanoid", False, 4, "thread"), ("quadruped", False, 32, "block")])
 def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes, pgs):
     """From random states with contacts, joint limits and a cube: on the CPU five control steps of the fused kernel
     (its 3 envs split over 2 threads, without lanes) are the same bits as the pipeline's launches; on CUDA, where the compiler
     may contract the inlined arithmetic differently, one control step agrees to 1e-4 of the largest |q|, |qd|
-    (both with the thread PGS). Every env is in contact, so the solve's every kind of row ran. With `lanes`, a
-    block per env (4 lanes on the CPU, as fibers: a stage that read another lane's output before the barrier
-    would read stale values; a warp on CUDA); with the block PGS too, whose lanes sum the residuals in another
-    order, within 1e-4 also on the CPU."""
+    (both with the thread PGS). Every env is in contact, so the solve's every kind of row ran. With `lanes`, the
+    lanes of the fused kernel run as Warp's CPU fibers (a stage that read another lane's output before the
+    barrier would read stale values): 4 lanes, 8 envs to a block, of which 5 have no env (they only meet the
+    barriers); 32 lanes, a block per env, with the block PGS, whose lanes sum the residuals in another order:
+    within 1e-4 also on the CPU."""
     character = load_character(name)
     cuda = wp.get_device(device).is_cuda
     # Warp's CPU blocks share one arena (Simulator refuses threads with lanes); contacts amplify the block
     # PGS's rounding within a few steps (6 steps: 1e-2 of qd), so it is compared after one.
     steps, threads = (1, 1) if cuda or pgs == "block" else (5, 1 if lanes else 2)
-    if lanes and cuda:
-        lanes = 32
     reference = step_results(dropped(character, 3, device, False, env_minor), steps)
     with cpu_block_lanes(lanes or 1):
         fused = step_results(dropped(character, 3, device, True, env_minor, threads, lanes=lanes, pgs=pgs), steps)

@@ -9,10 +9,10 @@ configurations of one such set share one compiled kernel.
 One launch per control step instead of one per stage: on the CPU, where each launch costs microseconds,
 this is what small env counts wait on.
 
-With `lanes`, a block of threads per env instead (a tiled launch, wp.block_dim() lanes): an element stage's
-elements and a lane stage's items are spread over the lanes, a per-env stage runs on lane 0, a block stage
-(the block PGS) on all of them together, and a block barrier follows every stage, since the next one reads
-what other lanes wrote. Each element and item is
+With `lanes`, that many threads per env instead, in blocks of one or more envs (a tiled launch): an element
+stage's elements and a lane stage's items are spread over the env's lanes, a per-env stage runs on its lane 0,
+a block stage (the block PGS) on all of them together where a block is one env's, and a block barrier follows
+every stage, since the next one reads what other lanes wrote. Each element and item is
 computed as by one thread, so the lanes change where the work runs, not its bits; only the block PGS sums
 a row's residual across the lanes, in another order than the thread PGS. On the CPU a block is one
 lane unless wp.config.enable_cpu_blocks (Warp then runs the lanes as fibers, switching at the barriers)."""
@@ -32,35 +32,38 @@ def block_barrier():
     ...
 
 
-def _kernel(stage, block: bool):
-    """The kernel whose body runs a stage in the fused step: with a block per env a block stage's own (the
-    block PGS), else the stage's `fused` one (the thread PGS in a thread per env)."""
-    return stage.kernel if block and stage.kernel.threads == "block" else stage.fused
+def _kernel(stage, whole_block: bool):
+    """The kernel whose body runs a stage in the fused step: where a block is one env's, a block stage's own
+    (the block PGS), else the stage's `fused` one (the thread PGS)."""
+    return stage.kernel if whole_block and stage.kernel.threads == "block" else stage.fused
 
 
-def _call(stage, names: list[str], count: str, block: bool) -> list[str]:
-    """The statements of one stage inside the env's thread (or block), its arguments named in `names`, its
+def _call(stage, names: list[str], count: str, lanes: int | None, envs_per_block: int) -> list[str]:
+    """The statements of one stage inside the env's thread (or lanes), its arguments named in `names`, its
     element count `count`."""
-    kernel = _kernel(stage, block)
+    kernel = _kernel(stage, lanes is not None and envs_per_block == 1)
     args = ", ".join(names)
-    if not block:
+    if lanes is None:
         if kernel.threads == "env":
             return [f"{kernel.key}(env, {args})"]
         if kernel.threads == "element":
             return [f"for element in range({count}):", f"    {kernel.key}(env, element, {args})"]
         return [f"{kernel.key}(env, 0, 1, {args})"]
     if kernel.threads == "env":
-        lines = ["if lane == 0:", f"    {kernel.key}(env, {args})"]
+        lines = ["if active and lane == 0:", f"    {kernel.key}(env, {args})"]
     elif kernel.threads == "element":
-        lines = [f"for element in range(lane, {count}, lanes):", f"    {kernel.key}(env, element, {args})"]
+        lines = ["if active:", f"    for element in range(lane, {count}, lanes):", f"        {kernel.key}(env, element, {args})"]
     else:
-        lines = [f"{kernel.key}(env, lane, lanes, {args})"]
-    return lines + ["block_barrier()"]
+        lines = ["if active:", f"    {kernel.key}(env, lane, lanes, {args})"]
+    return lines + ["block_barrier()"]  # outside the env's branch: every thread of the block meets it
 
 
-def control_step_kernel(substep: list, after: list, substeps: int, block: bool = False):
-    """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with;
-    `block`: a block of lanes per env, to be launched tiled (wp.launch_tiled, dim the envs)."""
+def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | None = None, envs_per_block: int = 1):
+    """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with
+    after (first_env, end_env); `lanes`: that many threads per env, `envs_per_block` envs to a block (launched
+    tiled, wp.launch_tiled with block_dim lanes × envs_per_block, dim the blocks; the block PGS where a block is
+    one env's, else the thread PGS on lane 0). The kernel's source depends on `lanes` only through whether it
+    is None and on `envs_per_block` only through whether it is 1: the lane count is a parameter too."""
     namespace, params, values, index = {"wp": wp, "block_barrier": block_barrier}, [], [], {}
 
     def argument(value, annotation) -> str:
@@ -78,7 +81,7 @@ def control_step_kernel(substep: list, after: list, substeps: int, block: bool =
     def body(stages: list, indent: str) -> list[str]:
         lines = []
         for stage in stages:
-            kernel = _kernel(stage, block)
+            kernel = _kernel(stage, lanes is not None and envs_per_block == 1)
             if namespace.setdefault(kernel.key, kernel.body) is not kernel.body:
                 raise TypeError(f"two stages named {kernel.key}: the fused step calls its bodies by name")
             lead = {"env": 1, "element": 2, "lane": 3, "block": 3}[kernel.threads]
@@ -87,14 +90,16 @@ def control_step_kernel(substep: list, after: list, substeps: int, block: bool =
                 raise TypeError(f"{kernel.key}: recorded with {len(stage.args)} arguments, its body takes {len(annotations)}")
             names = [argument(value, annotation) for value, annotation in zip(stage.args, annotations)]
             count = argument(stage.count, int) if kernel.threads == "element" else ""
-            lines += [indent + line for line in _call(stage, names, count, block)]
+            lines += [indent + line for line in _call(stage, names, count, lanes, envs_per_block)]
         return lines
 
-    if block:
-        statements = ["block, lane = wp.tid()", "env = first_env + block", "lanes = wp.block_dim()"]
-    else:
+    if lanes is None:
         statements = ["env = first_env + wp.tid()"]
+    else:
+        statements = ["block, thread = wp.tid()", "env = first_env + block * (wp.block_dim() // lanes) + thread // lanes",
+                      "lane = thread % lanes", "active = env < end_env"]  # the last block's spare envs only meet the barriers
     statements.append(f"for substep in range({argument(substeps, int)}):")
     statements += body(substep, "    ") + body(after, "")
-    source = f"def control_step(first_env: int, {', '.join(params)}):\n" + "".join(f"    {s}\n" for s in statements)
+    source = (f"def control_step(first_env: int, end_env: int, lanes: int, {', '.join(params)}):\n"
+              + "".join(f"    {s}\n" for s in statements))
     return wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False), values

@@ -39,6 +39,7 @@ PGS_ITERATIONS = 20
 BLOCK_DIM_CUDA = 32  # threads per block on CUDA: ×2.25 over 256 at 4096 envs without contacts on an H100 (issue 13)
 BLOCK_DIM_DEFAULT = 256  # Warp's default (the only block size its CPU backend knows of)
 MAX_LANES = 1024  # Simulator(lanes=...): a CUDA block's most threads
+WARP_THREADS = 32  # Simulator(lanes=L < 32): 32 // L envs share a block, one warp, whose barrier is cheap
 RANGES_PER_THREAD = 4  # Simulator(threads=...): env ranges per thread, for balance (envs differ in cost)
 PGS_VARIANTS = ("thread", "block")  # Simulator(pgs=...): one thread per env, or a block of threads per env
 
@@ -84,9 +85,10 @@ class Simulator(Oracle):
     generated from the recorded launches; the thread PGS in place of the block one): bitwise the same step on the
     CPU, one launch instead of ~50 per substep; one compiled kernel per set of stages that run (contacts, cubes...),
     shared by characters and rates (about 9 s on a CPU, cached after).
-    `substep()` still replays the separate launches. `lanes` (fused) runs it with a block of that many threads per
-    env instead of one thread (sim/fused.py: elements and row items over the lanes, a barrier after each stage;
-    the same bits); on the CPU one lane unless wp.config.enable_cpu_blocks. `threads` (fused, CPU) splits the envs of a control step into
+    `substep()` still replays the separate launches. `lanes` (fused) runs it with that many threads per env instead
+    of one (sim/fused.py: elements and row items over the lanes, a barrier after each stage; the same bits), in
+    blocks of one warp (WARP_THREADS // lanes envs) or of one env (lanes ≥ WARP_THREADS, the only blocks that run
+    the block PGS); on the CPU one lane unless wp.config.enable_cpu_blocks. `threads` (fused, CPU) splits the envs of a control step into
     RANGES_PER_THREAD ranges per thread, each stepped by a launch of its own, `threads` at a time: the same step,
     on as many cores.
     """
@@ -165,7 +167,7 @@ class Simulator(Oracle):
         self._velocities = pipeline.record_velocities(self)
         self._collision = pipeline.record_collision(self) if contacts else []
         self._control_step = self._substep * self.substeps + self._velocities
-        self.fused, self.threads, self._pool = bool(fused), int(threads), None
+        self.fused, self.threads, self._pool, self.envs_per_block = bool(fused), int(threads), None, 1
         if self.threads != 1 and not (self.fused and not wp.get_device(self.device).is_cuda and 1 <= self.threads <= num_envs):
             raise ValueError(f"threads={threads} needs fused=True, the CPU and 1 <= threads <= num_envs ({num_envs})")
         self.lanes = lanes
@@ -175,13 +177,20 @@ class Simulator(Oracle):
             raise ValueError(f"threads={threads} with lanes={lanes}: Warp's CPU blocks share one shared-memory arena, "
                              "so their launches cannot run side by side")
         if self.fused:
-            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block=lanes is not None)
+            # A block is a warp of envs' lanes, or one env's; on the CPU a block is one lane unless Warp runs it as fibers.
+            one_lane = not wp.get_device(self.device).is_cuda and not wp.config.enable_cpu_blocks
+            block_lanes = None if lanes is None else 1 if one_lane else lanes
+            self.envs_per_block = 1 if block_lanes is None or one_lane else max(1, WARP_THREADS // block_lanes)
+            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block_lanes, self.envs_per_block)
             # With threads, more ranges than threads: a thread that drew cheap envs (standing, few rows) takes the next range.
             ranges = 1 if self.threads == 1 else min(num_envs, RANGES_PER_THREAD * self.threads)
             bounds = np.linspace(0, num_envs, ranges + 1).round().astype(int)
-            self._control_step = [pipeline.launch(self, kernel, int(end - first), [int(first)] + args) if lanes is None
-                                  else pipeline.launch_blocks(self, kernel, int(end - first), lanes, [int(first)] + args)
-                                  for first, end in zip(bounds[:-1], bounds[1:])]
+            per_block = self.envs_per_block
+            self._control_step = [
+                pipeline.launch(self, kernel, int(end - first), [int(first), int(end), 0] + args) if block_lanes is None
+                else pipeline.launch_blocks(self, kernel, -(-int(end - first) // per_block), block_lanes * per_block,
+                                            [int(first), int(end), block_lanes] + args)
+                for first, end in zip(bounds[:-1], bounds[1:])]
             if self.threads > 1:  # Warp's CPU launches release the GIL: the env ranges run side by side
                 self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="warp_regail-step")
         self._graph = None

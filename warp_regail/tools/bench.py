@@ -162,6 +162,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         "fused": simulator.fused,
         "threads": simulator.threads,
         "lanes": simulator.lanes,
+        "envs_per_block": simulator.envs_per_block,
         "timestep_s": timestep,
         "substeps": substeps,
         "control_steps": steps,
