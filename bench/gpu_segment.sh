@@ -10,7 +10,7 @@
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower (with PROFILE=1 and PGS
 # auto, the fastest of the timed PGS kernels and memory orders); ENV_MINOR (default false) its env.env_minor; OVERRIDES (default
-# none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15"; CONFIG (default
+# none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15" or "env.lanes=8" (the fused step); CONFIG (default
 # train.py's) the new run's config file, e.g. one with stages.
 set -uo pipefail
 seconds=${1:?usage: gpu_segment.sh SECONDS [PROFILE]}

@@ -14,6 +14,7 @@ env:
                                     # Perlin ground and cubes: 0 non-finite (README "Physics rate"); 240 Hz costs twice the time
   pgs: auto                         # [inferred] the PGS kernel: block (32 lanes per env) on CUDA, thread on CPU; or thread, block
   env_minor: false                  # [inferred] per-env arrays env-major; true: env index fastest (one cache line per warp's load on CUDA)
+  lanes: 0                          # [inferred] CUDA: 0, the pipeline's graph; L, the fused control step with L threads per env
   episode_seconds: 10               # IGE 300 steps at 30 Hz, MimicKit episode_length 10 s (§1.1, §1.3)
   fixed_gains: false                # ReGAIL §3.1: the policy sets the PD gains; true = fixed-gain ablation (§6.1)
   terrain:

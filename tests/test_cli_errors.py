@@ -42,6 +42,7 @@ CASES = [
     ("train env.pgs=warp", 1, "env.pgs='warp' is not one of 'auto', 'thread', 'block'"),
     ("train env.threads=2 env.fused=false", 1, "env.threads=2 needs to be 0 (all cores) or 1, or more with env.fused=true"),
     ("train env.threads=-1", 1, "env.threads=-1 needs to be 0 (all cores) or 1, or more with env.fused=true"),
+    ("train env.lanes=-1", 1, "env.lanes=-1 needs to be 0 (the pipeline's graph on CUDA) or 1 to 1024"),
     ("train train.max_samples=-5", 1, "config train.max_samples must be at least 1, got -5"),
     ("eval --run-dir RUN --envs 0", 2, "argument --envs: must be at least 1, got 0"),
     ("eval --run-dir RUN --seconds -1", 2, "argument --seconds: must be positive, got -1"),

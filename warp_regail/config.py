@@ -23,7 +23,7 @@ from .learn.networks import NetworkConfig
 from .learn.normalizer import NormalizerConfig
 from .learn.ppo import PPOConfig
 from .task.goals import GoalRanges
-from .sim.simulator import PGS_VARIANTS
+from .sim.simulator import MAX_LANES, PGS_VARIANTS
 from .sim.terrain import TerrainConfig
 
 
@@ -39,6 +39,7 @@ class EnvConfig:
     env_minor: bool = False  # Simulator(env_minor=...): per-env arrays with the env index fastest in memory
     fused: bool = True  # on the CPU, the control step as one kernel (Simulator(fused=True)); CUDA runs the pipeline's graph
     threads: int = 0  # on the CPU with fused, the envs stepped on this many cores; 0: this process's share of them
+    lanes: int = 0  # on CUDA: 0, the pipeline's graph; L, the fused control step with L threads per env (Simulator(lanes=L))
 
     def __post_init__(self):
         if self.physics_hz < self.control_hz:
@@ -48,6 +49,8 @@ class EnvConfig:
             raise ValueError(f"env.pgs={self.pgs!r} is not one of 'auto', " + ", ".join(map(repr, PGS_VARIANTS)))
         if self.threads < 0 or (self.threads > 1 and not self.fused):
             raise ValueError(f"env.threads={self.threads} needs to be 0 (all cores) or 1, or more with env.fused=true")
+        if not 0 <= self.lanes <= MAX_LANES:
+            raise ValueError(f"env.lanes={self.lanes} needs to be 0 (the pipeline's graph on CUDA) or 1 to {MAX_LANES}")
 
 
 @dataclass

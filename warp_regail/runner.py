@@ -100,7 +100,10 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
     e, t = config.env, config.task
     num_envs = num_envs or e.num_envs
     device = device or config.device
-    fused = e.fused and not device.startswith("cuda")  # on CUDA the pipeline's graph spreads an env's stages over lanes
+    cuda = device.startswith("cuda")
+    # CUDA runs the pipeline's graph, which spreads an env's stages over lanes, unless env.lanes asks for the fused step
+    fused = e.lanes > 0 if cuda else e.fused
+    lanes = e.lanes if cuda and e.lanes else None
     # 0: this process's share of the cores (torchrun's ranks on this machine split them), at most one per env
     cores = max(1, (os.cpu_count() or 1) // int(os.environ.get("LOCAL_WORLD_SIZE", "1")))
     threads = min(e.threads or cores, num_envs) if fused else 1
@@ -110,7 +113,7 @@ def make_env(config: Config, num_envs: int | None = None, seed: int | None = Non
                            fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
                            speed_error_scale=t.speed_error_scale if t.speed_reward == "exp" else 0.0,
                            first_env=first_env, pgs=None if e.pgs == "auto" else e.pgs, env_minor=e.env_minor,
-                           fused=fused, threads=threads)
+                           fused=fused, threads=threads, lanes=lanes)
     return Env(character, clip, settings, device, config.seed if seed is None else seed)
 
 
