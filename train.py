@@ -270,7 +270,7 @@ def command_bench(args) -> dict:
     runs = [bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts or args.state == "fallen",
                           terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile, pgs=args.pgs,
                           env_minor=args.env_minor, fused=args.fused,
-                          threads=args.threads, lanes=args.lanes)
+                          threads=args.threads, lanes=args.lanes, max_registers=args.max_registers)
             for envs in args.envs]
     for run in runs if args.profile else ():  # the table first; the profile stays in the report only for --json
         print(f"{run['envs']} envs, {run['state']}:\n{profile_table(run['profile'] if args.json else run.pop('profile'))}")

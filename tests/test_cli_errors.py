@@ -113,6 +113,7 @@ CASES = [
     ("bench physics --fused --threads 4 --envs 2 8", 1, "--threads 4: more than the 2 envs of a run"),
     ("bench physics --fused --threads 0", 2, "argument --threads: must be at least 1, got 0"),
     ("bench physics --lanes 32", 1, "--lanes 32: needs --fused"),
+    ("bench physics --max-registers 128", 1, "--max-registers 128: needs --fused"),
     ("bench physics --fused --lanes 2048", 2, "argument --lanes: must be at most 1024, got 2048"),
     ("bench walking", 2, "argument what: invalid choice: 'walking'"),
 ]

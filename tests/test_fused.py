@@ -82,6 +82,11 @@ def test_lanes_do_not_run_on_cpu_threads():
         Simulator(load_character("humanoid"), 4, "cpu", fused=True, threads=2, lanes=4)
 
 
+def test_max_registers_need_the_fused_step(device):
+    with pytest.raises(ValueError, match="max_registers=128 needs fused=True and 16 <= max_registers <= 255"):
+        Simulator(load_character("humanoid"), 4, device, max_registers=128)
+
+
 @pytest.mark.parametrize("fused, lanes", [(False, 32), (True, 0), (True, 2048)])
 def test_lanes_need_the_fused_step_and_a_block_size(device, fused, lanes):
     with pytest.raises(ValueError, match=f"lanes={lanes} needs fused=True and 1 <= lanes <= 1024"):

@@ -58,12 +58,15 @@ def _call(stage, names: list[str], count: str, lanes: int | None, envs_per_block
     return lines + ["block_barrier()"]  # outside the env's branch: every thread of the block meets it
 
 
-def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | None = None, envs_per_block: int = 1):
+def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | None = None, envs_per_block: int = 1,
+                        max_registers: int | None = None):
     """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with
     after (first_env, end_env); `lanes`: that many threads per env, `envs_per_block` envs to a block (launched
     tiled, wp.launch_tiled with block_dim lanes × envs_per_block, dim the blocks; the block PGS where a block is
     one env's, else the thread PGS on lane 0). The kernel's source depends on `lanes` only through whether it
-    is None and on `envs_per_block` only through whether it is 1: the lane count is a parameter too."""
+    is None and on `envs_per_block` only through whether it is 1: the lane count is a parameter too.
+    `max_registers` caps a CUDA thread's registers (the whole step in one kernel takes all 255 it may: fewer,
+    with spills, let an SM hold more warps)."""
     namespace, params, values, index = {"wp": wp, "block_barrier": block_barrier}, [], [], {}
 
     def argument(value, annotation) -> str:
@@ -102,4 +105,6 @@ def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | 
     statements += body(substep, "    ") + body(after, "")
     source = (f"def control_step(first_env: int, end_env: int, lanes: int, {', '.join(params)}):\n"
               + "".join(f"    {s}\n" for s in statements))
-    return wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False), values
+    kernel = wp.kernel(generated(source, namespace, "control_step", __name__), module="unique", enable_backward=False,
+                       cuda_max_registers=max_registers)
+    return kernel, values

@@ -88,7 +88,8 @@ class Simulator(Oracle):
     `substep()` still replays the separate launches. `lanes` (fused) runs it with that many threads per env instead
     of one (sim/fused.py: elements and row items over the lanes, a barrier after each stage; the same bits), in
     blocks of one warp (WARP_THREADS // lanes envs) or of one env (lanes ≥ WARP_THREADS, the only blocks that run
-    the block PGS); on the CPU one lane unless wp.config.enable_cpu_blocks. `threads` (fused, CPU) splits the envs of a control step into
+    the block PGS); on the CPU one lane unless wp.config.enable_cpu_blocks. `max_registers` (fused, CUDA) caps the
+    fused kernel's registers per thread. `threads` (fused, CPU) splits the envs of a control step into
     RANGES_PER_THREAD ranges per thread, each stepped by a launch of its own, `threads` at a time: the same step,
     on as many cores.
     """
@@ -101,7 +102,7 @@ class Simulator(Oracle):
                  contact_time_constant: float | None = None, contact_margin: float = CONTACT_MARGIN,
                  max_contacts: int | None = None, projectiles: int = 0, block_dim: int | None = None,
                  pgs: str | None = None, env_minor: bool = False, fused: bool = False, threads: int = 1,
-                 lanes: int | None = None):
+                 lanes: int | None = None, max_registers: int | None = None):
         if isinstance(character, str):
             character = load_character(character)
         if num_envs < 1 or substeps < 1 or timestep <= 0.0:
@@ -170,7 +171,9 @@ class Simulator(Oracle):
         self.fused, self.threads, self._pool, self.envs_per_block = bool(fused), int(threads), None, 1
         if self.threads != 1 and not (self.fused and not wp.get_device(self.device).is_cuda and 1 <= self.threads <= num_envs):
             raise ValueError(f"threads={threads} needs fused=True, the CPU and 1 <= threads <= num_envs ({num_envs})")
-        self.lanes = lanes
+        self.lanes, self.max_registers = lanes, max_registers
+        if max_registers is not None and not (self.fused and 16 <= max_registers <= 255):
+            raise ValueError(f"max_registers={max_registers} needs fused=True and 16 <= max_registers <= 255")
         if lanes is not None and not (self.fused and 1 <= lanes <= MAX_LANES):
             raise ValueError(f"lanes={lanes} needs fused=True and 1 <= lanes <= {MAX_LANES}")
         if lanes is not None and self.threads > 1:  # the block PGS's tiles would overflow it (measured: an abort)
@@ -181,7 +184,8 @@ class Simulator(Oracle):
             one_lane = not wp.get_device(self.device).is_cuda and not wp.config.enable_cpu_blocks
             block_lanes = None if lanes is None else 1 if one_lane else lanes
             self.envs_per_block = 1 if block_lanes is None or one_lane else max(1, WARP_THREADS // block_lanes)
-            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block_lanes, self.envs_per_block)
+            kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block_lanes, self.envs_per_block,
+                                               max_registers)
             # With threads, more ranges than threads: a thread that drew cheap envs (standing, few rows) takes the next range.
             ranges = 1 if self.threads == 1 else min(num_envs, RANGES_PER_THREAD * self.threads)
             bounds = np.linspace(0, num_envs, ranges + 1).round().astype(int)

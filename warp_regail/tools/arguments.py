@@ -62,6 +62,8 @@ def check_bench(args):
         raise input_error(f"--threads {args.threads}: needs --fused (the envs of one fused kernel are what is split over threads)")
     if args.threads > 1 and (args.device or "cpu").startswith("cuda"):
         raise input_error(f"--threads {args.threads}: CPU only (on CUDA the envs are the GPU's threads)")
+    if args.max_registers is not None and not args.fused:
+        raise input_error(f"--max-registers {args.max_registers}: needs --fused (it caps the fused kernel's registers)")
     if args.lanes is not None and not args.fused:
         raise input_error(f"--lanes {args.lanes}: needs --fused (the lanes are those of the fused kernel's block per env)")
     if args.threads > min(args.envs):
@@ -426,5 +428,7 @@ def add_character_commands(commands, run: dict):
                        help="with --fused on the CPU: step the envs on this many cores (Simulator(threads=N))")
     bench.add_argument("--lanes", type=number(int, minimum=1, maximum=1024), default=None,
                        help="with --fused: a block of this many threads per env instead of one (Simulator(lanes=L))")
+    bench.add_argument("--max-registers", type=number(int, minimum=16, maximum=255), default=None,
+                       help="with --fused on CUDA: cap the fused kernel's registers per thread (Simulator(max_registers=R))")
     bench.add_argument("--json", action="store_true", help="print one JSON object as the last line")
     bench.set_defaults(run=run["bench"], check=check_bench)

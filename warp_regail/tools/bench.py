@@ -6,7 +6,7 @@ The `fallen` state drops the characters from random poses and lets them settle a
 before timing: lying characters carry many more contact rows than standing ones.
 
     python -m warp_regail.tools.bench --character humanoid --device cpu --envs 1 16 256 [--contacts [--terrain perlin]]
-        [--state fallen] [--profile] [--pgs thread|block] [--env-minor] [--fused [--threads N] [--lanes L]]
+        [--state fallen] [--profile] [--pgs thread|block] [--env-minor] [--fused [--threads N] [--lanes L] [--max-registers R]]
 """
 
 from __future__ import annotations
@@ -109,10 +109,10 @@ def fall(simulator, rng, field):
 def bench_physics(character, device: str | None = None, envs: int = 1, seconds: float = 2.0, timestep: float = 1.0 / 240.0,
                   substeps: int = 8, contacts: bool = False, terrain: str = "flat", block_dim: int | None = None,
                   state: str = "standing", profile: bool = False, pgs: str | None = None, env_minor: bool = False,
-                  fused: bool = False, threads: int = 1, lanes: int | None = None) -> dict:
+                  fused: bool = False, threads: int = 1, lanes: int | None = None, max_registers: int | None = None) -> dict:
     """Steady-state rates with servos at random targets and gains inside their ranges, gravity on;
     with `contacts` the character starts standing on the ground (plane, or a Perlin heightfield), or
-    with `state` "fallen" lying on it after a fall (see `fall`), servos off. `block_dim`, `pgs`, `env_minor`, `fused`, `threads` and `lanes` are the
+    with `state` "fallen" lying on it after a fall (see `fall`), servos off. `block_dim`, `pgs`, `env_minor`, `fused`, `threads`, `lanes` and `max_registers` are the
     Simulator's (block_dim None: its default for the device); `profile` adds "profile" (stage_profile) over a
     tenth of the timed steps."""
     if isinstance(character, str):
@@ -124,7 +124,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
     field = Terrain(TerrainConfig(kind="perlin"), envs, device) if contacts and terrain == "perlin" else None
     simulator = Simulator(character, envs, device=device, timestep=timestep, substeps=substeps, contacts=contacts, terrain=field,
                           block_dim=block_dim, pgs=pgs, env_minor=env_minor, fused=fused,
-                          threads=threads, lanes=lanes)
+                          threads=threads, lanes=lanes, max_registers=max_registers)
     rng = np.random.default_rng(0)
     if state == "fallen":
         fall(simulator, rng, field)
@@ -163,6 +163,7 @@ def bench_physics(character, device: str | None = None, envs: int = 1, seconds: 
         "threads": simulator.threads,
         "lanes": simulator.lanes,
         "envs_per_block": simulator.envs_per_block,
+        "max_registers": simulator.max_registers,
         "timestep_s": timestep,
         "substeps": substeps,
         "control_steps": steps,
@@ -198,12 +199,13 @@ def main():
     parser.add_argument("--fused", action="store_true")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--lanes", type=int, default=None)
+    parser.add_argument("--max-registers", type=int, default=None)
     args = parser.parse_args()
     for envs in args.envs:
         result = bench_physics(args.character, args.device, envs, args.seconds, contacts=args.contacts or args.state == "fallen",
                                terrain=args.terrain, block_dim=args.block_dim, state=args.state, profile=args.profile,
                                pgs=args.pgs, env_minor=args.env_minor, fused=args.fused,
-                               threads=args.threads, lanes=args.lanes)
+                               threads=args.threads, lanes=args.lanes, max_registers=args.max_registers)
         if args.profile:
             print(profile_table(result["profile"]))
         print(json.dumps(result))
