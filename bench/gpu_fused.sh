@@ -2,7 +2,7 @@
 # The fused control step against the pipeline's launches on one GPU, in one call: `bash .device/run.sh bash
 # bench/gpu_fused.sh [SECONDS]` (no carry beyond .device/run.sh). Humanoid standing on flat ground, contacts on,
 # h = 1/240 s: the pipeline, the fused kernel with a thread per env (fused), with a warp per env (lanes32, its
-# PGS the block one) and with 8, 4 or 16 lanes per env, 32 // lanes envs to a warp (lanes8, lanes4, lanes16; one
+# PGS the block one), a thread per env with env-minor arrays (fusedminor), with 8, 4 or 16 lanes per env, 32 // lanes envs to a warp (lanes8, lanes4, lanes16; one
 # compiled kernel), and lanes8r128 (8 lanes, registers capped at 128: twice the warps an SM holds, with spills).
 # 4096 envs for each first (the first run of a variant compiles its kernels, which may take
 # minutes for a whole control step in one kernel), then 1, 16384, 64 and 1024; every run stops at the call's
@@ -15,7 +15,8 @@ export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 deadline=$((SECONDS + seconds))
 declare -A flags=([pipeline]="" [fused]="--fused" [lanes32]="--fused --lanes 32" [lanes8]="--fused --lanes 8"
-                  [lanes4]="--fused --lanes 4" [lanes16]="--fused --lanes 16" [lanes8r128]="--fused --lanes 8 --max-registers 128")
+                  [lanes4]="--fused --lanes 4" [lanes16]="--fused --lanes 16" [lanes8r128]="--fused --lanes 8 --max-registers 128"
+                  [fusedminor]="--fused --env-minor")
 run() {  # variant envs cap: one bench, cut at the cap or at the deadline
   local left=$((deadline - SECONDS)); local limit=$(($3 < left ? $3 : left))
   [ "$limit" -le 5 ] && { echo "$1 $2: skipped, the call's time is spent"; return; }
@@ -29,7 +30,7 @@ for run in json.loads(text)['runs'].values():
     print(sys.argv[1], run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')" "$1" \
     || echo "$1 $2: no result within ${limit} s"
 }
-for variant in pipeline lanes32 lanes8 fused lanes8r128 lanes4 lanes16; do run "$variant" "${FIRST:-4096}" $((seconds / 3)); done
+for variant in pipeline lanes32 lanes8 fused fusedminor lanes8r128 lanes4 lanes16; do run "$variant" "${FIRST:-4096}" $((seconds / 3)); done
 for envs in 1 16384 64 1024; do
   for variant in pipeline lanes32 lanes8 fused; do run "$variant" "$envs" 25; done
 done
