@@ -30,6 +30,50 @@ def device(request):
     return request.param
 
 
+def pytest_addoption(parser):
+    parser.addoption("--fused-step", choices=["off", "thread", "lanes"], default="off",
+                     help="every Simulator a test builds without choosing steps with the fused control step: a thread "
+                          "per env, or 4 lanes per env (on the CPU as Warp's fibers, 8 envs to a block)")
+
+
+@pytest.fixture(autouse=True)
+def fused_step(request):
+    """`pytest --fused-step thread|lanes`: the whole suite (MuJoCo oracles, stability, limits, energy, momentum,
+    training) on the fused control step. Simulators built with fused=False (the references of tests/test_fused.py)
+    become fused too (their comparisons then hold trivially); tests of the options themselves keep theirs, and
+    tests marked `pipeline` (the per-stage profile) keep the pipeline; with lanes, every Simulator steps its
+    envs on one CPU thread."""
+    mode = request.config.getoption("--fused-step")
+    if mode == "off" or request.node.get_closest_marker("pipeline"):
+        yield
+        return
+    from warp_regail.sim.simulator import Simulator
+
+    original = Simulator.__init__
+
+    def fused_init(self, *args, **kwargs):
+        # a test of the options themselves (lanes, a register cap, threads without fused) keeps what it asked for
+        choosing = (kwargs.get("lanes") is not None or kwargs.get("max_registers") is not None
+                    or (not kwargs.get("fused") and kwargs.get("threads", 1) != 1))
+        if choosing:
+            return original(self, *args, **kwargs)
+        kwargs["fused"] = True
+        if mode == "thread":
+            return original(self, *args, **kwargs)
+        kwargs.update(lanes=4, threads=1)
+        device = kwargs.get("device", args[2] if len(args) > 2 else None)
+        if wp.get_device(device).is_cuda:
+            return original(self, *args, **kwargs)
+        if kwargs.get("block_dim") is None:
+            kwargs["block_dim"] = 1  # the pipeline's own launches stay one lane: only the fused kernel has fibers
+        with cpu_block_lanes(4):  # launches resolve their block size as they are recorded
+            return original(self, *args, **kwargs)
+
+    Simulator.__init__ = fused_init
+    yield
+    Simulator.__init__ = original
+
+
 @pytest.fixture(scope="module")
 def one_torch_thread():
     """For modules of small networks (pytestmark = pytest.mark.usefixtures("one_torch_thread")): a second

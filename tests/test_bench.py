@@ -1,6 +1,10 @@
 """bench physics: the per-stage profile and the fallen state."""
 
+import pytest
+
 from warp_regail.tools.bench import bench_physics, profile_table
+
+pytestmark = pytest.mark.pipeline  # the profile is one row per pipeline stage
 
 
 def test_profile_covers_every_stage_and_fallen_characters_carry_more_contacts(device):
