@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The fused control step against the pipeline's launches on one GPU, in one call: `bash .device/run.sh bash
 # bench/gpu_fused.sh [SECONDS]` (no carry beyond .device/run.sh). Humanoid standing on flat ground, contacts on,
-# h = 1/240 s: the pipeline, the fused kernel with a thread per env (fused), with a warp per env (lanes32, its
-# PGS the block one), a thread per env with env-minor arrays (fusedminor), with 8, 4 or 16 lanes per env, 32 // lanes envs to a warp (lanes8, lanes4, lanes16; one
-# compiled kernel), and lanes8r128 (8 lanes, registers capped at 128: twice the warps an SM holds, with spills).
-# 4096 envs for each first (the first run of a variant compiles its kernels, which may take
-# minutes for a whole control step in one kernel), then 1, 16384, 64 and 1024; every run stops at the call's
-# deadline. Writes $OUT/<variant>.txt (a bench JSON line per run), a table to stdout. DEVICE=cpu FIRST=1 runs the same on the CPU (a check of the script).
+# h = 1/240 s. Variants: the pipeline; the fused kernel with a thread per env (fused; fusedminor with env-minor
+# arrays); with a warp per env (lanes32, its PGS the block one); with 8, 4 or 16 lanes per env, 32 // lanes envs
+# to a warp (lanes8, lanes4, lanes16: one compiled kernel); lanes8r128 (registers capped at 128: twice the warps
+# an SM holds, with spills). 4096 envs of each first, fused ones first (a simulator records, so compiles, the
+# pipeline's kernels too; a whole control step in one kernel may compile for minutes), then 1, 16384, 64 and
+# 1024; every run stops at the call's deadline. Writes $OUT/<variant>.txt (a bench JSON line per run), a table to
+# stdout. DEVICE=cpu FIRST=1 runs the same on the CPU (a check of the script).
 set -uo pipefail
 seconds=${1:-540}
 out=${OUT:-/tmp/out}
@@ -30,7 +31,7 @@ for run in json.loads(text)['runs'].values():
     print(sys.argv[1], run['envs'], round(run['env_substeps_per_s']), 'substeps/s', run['contacts_per_env'], 'contacts')" "$1" \
     || echo "$1 $2: no result within ${limit} s"
 }
-for variant in pipeline lanes32 lanes8 fused fusedminor lanes8r128 lanes4 lanes16; do run "$variant" "${FIRST:-4096}" $((seconds / 3)); done
+for variant in lanes8 fused pipeline lanes32 fusedminor lanes8r128 lanes4 lanes16; do run "$variant" "${FIRST:-4096}" $((seconds / 3)); done
 for envs in 1 16384 64 1024; do
-  for variant in pipeline lanes32 lanes8 fused; do run "$variant" "$envs" 25; done
+  for variant in lanes8 fused pipeline lanes32; do run "$variant" "$envs" 25; done
 done
