@@ -183,6 +183,7 @@ class Simulator(Oracle):
             # A block is a warp of envs' lanes, or one env's; on the CPU a block is one lane unless Warp runs it as fibers.
             one_lane = not wp.get_device(self.device).is_cuda and not wp.config.enable_cpu_blocks
             block_lanes = None if lanes is None else 1 if one_lane else lanes
+            self.lanes = block_lanes  # the lanes that run: one on such a CPU, whatever was asked
             self.envs_per_block = 1 if block_lanes is None or one_lane else max(1, WARP_THREADS // block_lanes)
             kernel, args = control_step_kernel(self._substep, self._velocities, self.substeps, block_lanes, self.envs_per_block,
                                                max_registers)
