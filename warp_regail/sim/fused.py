@@ -38,10 +38,9 @@ def _kernel(stage, whole_block: bool):
     return stage.kernel if whole_block and stage.kernel.threads == "block" else stage.fused
 
 
-def _call(stage, names: list[str], count: str, lanes: int | None, envs_per_block: int) -> list[str]:
-    """The statements of one stage inside the env's thread (or lanes), its arguments named in `names`, its
-    element count `count`."""
-    kernel = _kernel(stage, lanes is not None and envs_per_block == 1)
+def _call(kernel, names: list[str], count: str, lanes: int | None) -> list[str]:
+    """The statements that run `kernel`'s body inside the env's thread (or lanes), its arguments named in
+    `names`, its element count `count`."""
     args = ", ".join(names)
     if lanes is None:
         if kernel.threads == "env":
@@ -68,6 +67,7 @@ def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | 
     `max_registers` caps a CUDA thread's registers (the whole step in one kernel takes all 255 it may: fewer,
     with spills, let an SM hold more warps)."""
     namespace, params, values, index = {"wp": wp, "block_barrier": block_barrier}, [], [], {}
+    whole_block = lanes is not None and envs_per_block == 1
 
     def argument(value, annotation) -> str:
         key = id(value) if isinstance(value, wp.array) else None
@@ -84,7 +84,7 @@ def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | 
     def body(stages: list, indent: str) -> list[str]:
         lines = []
         for stage in stages:
-            kernel = _kernel(stage, lanes is not None and envs_per_block == 1)
+            kernel = _kernel(stage, whole_block)
             if namespace.setdefault(kernel.key, kernel.body) is not kernel.body:
                 raise TypeError(f"two stages named {kernel.key}: the fused step calls its bodies by name")
             lead = {"env": 1, "element": 2, "lane": 3, "block": 3}[kernel.threads]
@@ -93,7 +93,7 @@ def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | 
                 raise TypeError(f"{kernel.key}: recorded with {len(stage.args)} arguments, its body takes {len(annotations)}")
             names = [argument(value, annotation) for value, annotation in zip(stage.args, annotations)]
             count = argument(stage.count, int) if kernel.threads == "element" else ""
-            lines += [indent + line for line in _call(stage, names, count, lanes, envs_per_block)]
+            lines += [indent + line for line in _call(kernel, names, count, lanes)]
         return lines
 
     if lanes is None:

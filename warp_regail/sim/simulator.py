@@ -168,10 +168,10 @@ class Simulator(Oracle):
         self._velocities = pipeline.record_velocities(self)
         self._collision = pipeline.record_collision(self) if contacts else []
         self._control_step = self._substep * self.substeps + self._velocities
-        self.fused, self.threads, self._pool, self.envs_per_block = bool(fused), int(threads), None, 1
+        self.fused, self.threads, self._pool, self.lanes, self.envs_per_block = bool(fused), int(threads), None, None, 1
         if self.threads != 1 and not (self.fused and not wp.get_device(self.device).is_cuda and 1 <= self.threads <= num_envs):
             raise ValueError(f"threads={threads} needs fused=True, the CPU and 1 <= threads <= num_envs ({num_envs})")
-        self.lanes, self.max_registers = lanes, max_registers
+        self.max_registers = max_registers
         if max_registers is not None and not (self.fused and 16 <= max_registers <= 255):
             raise ValueError(f"max_registers={max_registers} needs fused=True and 16 <= max_registers <= 255")
         if lanes is not None and not (self.fused and 1 <= lanes <= MAX_LANES):
