@@ -12,6 +12,7 @@ out=${OUT:-/tmp/out}
 mkdir -p "$out"
 python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
+[ -n "${WARP_CACHE_PATH:-}" ] && export PYTHONPATH="$PWD/bench/cached_cubin:$PYTHONPATH"  # kernels compiled ahead: bench/cuda_cache.py
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 timeout "$seconds" python3 -m bench.compare --engines warp-regail mujoco_warp --flags="$flags" --commit "$commit" \
   --envs 1 64 1024 4096 16384 --contacts on --seconds 1 --timeout $((seconds / 2 - 5)) --budget $((seconds - 10))

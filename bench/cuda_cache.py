@@ -1,0 +1,98 @@
+"""Warp's CUDA kernel cache for a GPU run, compiled ahead on a machine without a GPU, so a scarce GPU call spends
+its minutes measuring rather than compiling (a fused control step alone compiles for ~40 s).
+
+    PYTHONPATH=WARP_OF_THE_GPU python -m bench.cuda_cache --out .cache-cuda --arch 90 --variant="--fused --lanes 8" ...
+
+Each variant is a set of `bench physics` flags (sim options: --fused, --lanes, --max-registers, --pgs,
+--env-minor; humanoid, flat-ground contacts). The simulator of each is built on the CPU with the arguments CUDA
+would give it (block_dim BLOCK_DIM_CUDA, the block PGS, Warp's CPU blocks so lanes group envs as on CUDA), every
+module its launches load is recorded with the block size CUDA would launch it with, and each is compiled for
+sm_ARCH as CUBIN into OUT, under the names Warp's loader looks for; --mujoco-warp adds MuJoCo Warp's kernels of
+bench/mujoco_warp.py (its first JIT on our humanoid takes over a minute of a GPU call). A module's name holds a
+hash of its source and options, the same on any machine for the same Warp version, so run this with the GPU
+machine's Warp on PYTHONPATH; there, a copy of OUT as WARP_CACHE_PATH makes the GPU scripts put
+bench/cached_cubin on PYTHONPATH, which has Warp load CUBIN (by default it may look for PTX, and compile). A
+module missing from OUT just compiles there, as without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import time
+
+import warp as wp
+
+from warp_regail.sim.simulator import BLOCK_DIM_CUDA
+
+
+def recorded_modules(build) -> dict:
+    """{(module name, block_dim, id): module} of every launch `build()` makes, at the block size it asks for (modules
+    of one name differ in options, e.g. a register cap)."""
+    seen, launch, launch_tiled = {}, wp.launch, wp.launch_tiled
+
+    def record(kernel, block_dim):
+        seen[(kernel.module.name, block_dim or kernel.module.options["block_dim"], id(kernel.module))] = kernel.module
+
+    def recording_launch(kernel, *args, **kwargs):
+        record(kernel, kwargs.get("block_dim"))
+        return launch(kernel, *args, **kwargs)
+
+    def recording_launch_tiled(kernel, *args, **kwargs):
+        record(kernel, kwargs.get("block_dim"))
+        return launch_tiled(kernel, *args, **kwargs)
+
+    wp.launch, wp.launch_tiled = recording_launch, recording_launch_tiled
+    try:
+        build()
+    finally:
+        wp.launch, wp.launch_tiled = launch, launch_tiled
+    return seen
+
+
+def compile_cubin(module, block_dim: int, arch: int, out: str) -> tuple[str, bool]:
+    """Compile one module variant into out/<its identifier>/ as Warp's loader names it; (identifier, compiled)."""
+    module.get_module_hash(block_dim)  # resolves this block size's options, which name and build it
+    options = module.resolved_options[block_dim]
+    identifier = module.get_module_identifier(block_dim)
+    name = module._get_compile_output_name(None, output_arch=arch, use_ptx=False, block_dim=block_dim)
+    compiled = module._compile(None, os.path.join(out, identifier), name, output_arch=arch, use_ptx=False, options=options)
+    return identifier, compiled
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", required=True, help="the cache directory to fill (WARP_CACHE_PATH on the GPU)")
+    parser.add_argument("--arch", type=int, default=90, help="the GPU's compute capability, e.g. 90 for H100/H200")
+    parser.add_argument("--variant", action="append", default=[], help='bench physics sim flags, e.g. "--fused --lanes 8"')
+    parser.add_argument("--mujoco-warp", action="store_true", help="also MuJoCo Warp's kernels of bench/mujoco_warp.py")
+    args = parser.parse_args()
+    from warp_regail.tools.bench import bench_physics
+
+    wp.config.enable_cpu_blocks = True  # lanes group envs into blocks as on CUDA, so the fused kernel is CUDA's
+    options = argparse.ArgumentParser(add_help=False)
+    options.add_argument("--fused", action="store_true")
+    options.add_argument("--lanes", type=int, default=None)
+    options.add_argument("--max-registers", type=int, default=None)
+    options.add_argument("--pgs", default="block")
+    options.add_argument("--env-minor", action="store_true")
+    modules = {}
+    for variant in args.variant:
+        flags = options.parse_args(shlex.split(variant))
+        modules.update(recorded_modules(lambda: bench_physics(
+            "humanoid", "cpu", 1, 0.01, contacts=True, block_dim=BLOCK_DIM_CUDA, pgs=flags.pgs, env_minor=flags.env_minor,
+            fused=flags.fused, lanes=flags.lanes, max_registers=flags.max_registers)))
+    if args.mujoco_warp:
+        from bench.mujoco_warp import load_model, steps_per_s
+
+        modules.update(recorded_modules(lambda: steps_per_s(load_model(contacts=True), 1, "cpu", nstep=1)))
+    for (name, block_dim, _), module in sorted(modules.items(), key=lambda item: str(item[0])):
+        start = time.perf_counter()
+        identifier, compiled = compile_cubin(module, block_dim, args.arch, args.out)
+        print(f"{identifier} block_dim {block_dim}: {'compiled' if compiled else 'cached'} in {time.perf_counter() - start:.1f} s",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
