@@ -6,7 +6,8 @@
 # to a warp (lanes8, lanes4, lanes16: one compiled kernel); lanes8r128 (registers capped at 128: twice the warps
 # an SM holds, with spills). 4096 envs of each first, fused ones first (a simulator records, so compiles, the
 # pipeline's kernels too; a whole control step in one kernel may compile for minutes), then 1, 16384, 64 and
-# 1024; every run stops at the call's deadline. Writes $OUT/<variant>.txt (a bench JSON line per run), a table to
+# 1024; every run stops at the call's deadline. Writes $OUT/<variant>.txt (a bench JSON line per run), $OUT/best (the
+# flags of the fastest at the first env count), a table to
 # stdout. DEVICE=cpu FIRST=1 runs the same on the CPU (a check of the script).
 set -uo pipefail
 seconds=${1:-540}
@@ -36,3 +37,12 @@ for variant in lanes8 fused pipeline lanes32 fusedminor lanes8r128 lanes4 lanes1
 for envs in 1 16384 64 1024; do
   for variant in lanes8 fused pipeline lanes32; do run "$variant" "$envs" 25; done
 done
+# the fastest variant at the first env count, for gpu_session.sh: its name and bench flags in $out/best
+best=$(for variant in "${!flags[@]}"; do
+  [ -s "$out/$variant.txt" ] && python3 -c "
+import json, sys
+rates = [run['env_substeps_per_s'] for line in open(sys.argv[1]) for run in json.loads(line)['runs'].values()
+         if run['envs'] == int(sys.argv[2])]
+print(max(rates), sys.argv[3]) if rates else None" "$out/$variant.txt" "${FIRST:-4096}" "$variant"
+done | sort -g | tail -1 | cut -d' ' -f2)
+[ -n "$best" ] && { echo "fastest at ${FIRST:-4096} envs: $best (${flags[$best]})"; echo "${flags[$best]}" > "$out/best"; }
