@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # The test suite's cuda cases in one GPU call, run as `bash .device/run.sh bash bench/gpu_tests.sh [SECONDS] [PYTEST ARGS]`
-# with carry [".whl", ".whl-suite", ".device/run.sh"] (.whl: MuJoCo's wheels, the physics oracle; .whl-suite: pytest,
-# pluggy, iniconfig and usd-core, which the GPU image lacks). Writes under $OUT: tests.log (pytest's report as it
+# with carry [".whl-suite", ".device/run.sh"] (.whl-suite: the wheels the GPU image lacks: mujoco and mujoco-core,
+# the physics oracle, pytest, pluggy, iniconfig, packaging and usd-core). Writes under $OUT: tests.log (pytest's report as it
 # runs, so a call cut short still brings back what passed) and cuda.xml (JUnit, once pytest ends).
 set -uo pipefail
 seconds=${1:-540}
 shift || true
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
-python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl/*.whl .whl-suite/*.whl
+python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl-suite/*.whl
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$out/gpu.txt"
 # the repository's own package, not run.sh's installed copy: pytest imports warp_regail from the root like CI does
 export PYTHONPATH="$PWD:$PYTHONPATH"
