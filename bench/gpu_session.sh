@@ -3,7 +3,7 @@
 # [SECONDS]` with carry [".cache-cuda", ".cache-mjw", ".whl", ".device/run.sh"] (the caches: bench/cuda_cache.py
 # for our variants and for MuJoCo Warp, so the call measures instead of compiling; .whl: MuJoCo Warp's wheels).
 # gpu_fused.sh (about half the call), then the variant fastest at 4096 envs against MuJoCo Warp (gpu_versus.sh),
-# then its Nsight Compute summary (gpu_ncu.sh). Under $OUT: fused.txt (every variant's bench lines), the compare
+# then its Nsight Compute summary (gpu_ncu.sh), then the pipeline's per-stage profile at 4096 envs. Under $OUT: fused.txt (every variant's bench lines), the compare
 # results JSON, ncu.csv and stalls.csv; session.log is stdout.
 set -uo pipefail
 commit=${1:?usage: gpu_session.sh COMMIT [SECONDS]}
@@ -13,7 +13,7 @@ mkdir -p "$out"
 deadline=$((SECONDS + seconds))
 rm -rf /tmp/wc && mkdir -p /tmp/wc
 for cache in .cache-cuda .cache-mjw; do [ -d "$cache" ] && cp -r "$cache"/. /tmp/wc/; done
-export WARP_CACHE_PATH=/tmp/wc
+export WARP_CACHE_PATH=/tmp/wc PYTHONPATH="$PWD/bench/cached_cubin:$PWD${PYTHONPATH:+:$PYTHONPATH}"
 echo "kernel cache: $(ls /tmp/wc | wc -l) modules compiled ahead"
 {
   rm -rf /tmp/fused && mkdir -p /tmp/fused
@@ -29,4 +29,6 @@ echo "kernel cache: $(ls /tmp/wc | wc -l) modules compiled ahead"
                  && cp /tmp/ncu/ncu.csv /tmp/ncu/stalls.csv "$out/" 2>/dev/null ;;
     *) echo "the pipeline was fastest: no fused kernel to profile" ;;
   esac
+  left=$((deadline - SECONDS - 5))  # where the pipeline's time goes, stage by stage, at 4096 envs
+  [ "$left" -gt 30 ] && timeout "$left" python3 train.py bench physics --device cuda --envs 4096 --contacts --seconds 1 --profile
 } 2>&1 | tee "$out/session.log"
