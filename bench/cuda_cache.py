@@ -4,7 +4,7 @@ its minutes measuring rather than compiling (a fused control step alone compiles
     PYTHONPATH=WARP_OF_THE_GPU python -m bench.cuda_cache --out .cache-cuda --arch 90 --variant="--fused --lanes 8" ...
 
 Each variant is a set of `bench physics` flags (sim options: --fused, --lanes, --max-registers, --pgs,
---env-minor; humanoid, flat-ground contacts). The simulator of each is built on the CPU with the arguments CUDA
+--env-minor; humanoid, flat-ground contacts unless --no-contacts). The simulator of each is built on the CPU with the arguments CUDA
 would give it (block_dim BLOCK_DIM_CUDA, the block PGS, Warp's CPU blocks so lanes group envs as on CUDA), every
 module its launches load is recorded with the block size CUDA would launch it with, and each is compiled for
 sm_ARCH as CUBIN into OUT, under the names Warp's loader looks for; --mujoco-warp adds MuJoCo Warp's kernels of
@@ -51,14 +51,34 @@ def recorded_modules(build) -> dict:
     return seen
 
 
-def compile_cubin(module, block_dim: int, arch: int, out: str) -> tuple[str, bool]:
-    """Compile one module variant into out/<its identifier>/ as Warp's loader names it; (identifier, compiled)."""
+def compile_module(module, block_dim: int, arch: int, out: str, use_ptx: bool = False) -> tuple[str, bool]:
+    """Compile one module variant for sm_`arch` into out/<its identifier>/ as Warp's loader names it (CUBIN, or PTX);
+    (the file's path, whether it was compiled rather than found there)."""
     module.get_module_hash(block_dim)  # resolves this block size's options, which name and build it
-    options = module.resolved_options[block_dim]
     identifier = module.get_module_identifier(block_dim)
-    name = module._get_compile_output_name(None, output_arch=arch, use_ptx=False, block_dim=block_dim)
-    compiled = module._compile(None, os.path.join(out, identifier), name, output_arch=arch, use_ptx=False, options=options)
-    return identifier, compiled
+    name = module._get_compile_output_name(None, output_arch=arch, use_ptx=use_ptx, block_dim=block_dim)
+    compiled = module._compile(None, os.path.join(out, identifier), name, output_arch=arch, use_ptx=use_ptx,
+                               options=module.resolved_options[block_dim])
+    return os.path.join(out, identifier, name), compiled
+
+
+def simulator_variant(argv: list[str]):
+    """What builds, on the CPU, the simulator of these bench physics flags as CUDA would build it (needs
+    wp.config.enable_cpu_blocks for lanes): block_dim BLOCK_DIM_CUDA, the block PGS unless --pgs, flat-ground
+    contacts unless --no-contacts."""
+    from warp_regail.tools.bench import bench_physics
+
+    options = argparse.ArgumentParser(add_help=False)
+    options.add_argument("--fused", action="store_true")
+    options.add_argument("--lanes", type=int, default=None)
+    options.add_argument("--max-registers", type=int, default=None)
+    options.add_argument("--pgs", default="block")
+    options.add_argument("--env-minor", action="store_true")
+    options.add_argument("--no-contacts", action="store_true")
+    flags = options.parse_args(argv)
+    return lambda: bench_physics("humanoid", "cpu", 1, 0.01, contacts=not flags.no_contacts, block_dim=BLOCK_DIM_CUDA,
+                                 pgs=flags.pgs, env_minor=flags.env_minor, fused=flags.fused, lanes=flags.lanes,
+                                 max_registers=flags.max_registers)
 
 
 def main():
@@ -68,29 +88,18 @@ def main():
     parser.add_argument("--variant", action="append", default=[], help='bench physics sim flags, e.g. "--fused --lanes 8"')
     parser.add_argument("--mujoco-warp", action="store_true", help="also MuJoCo Warp's kernels of bench/mujoco_warp.py")
     args = parser.parse_args()
-    from warp_regail.tools.bench import bench_physics
-
     wp.config.enable_cpu_blocks = True  # lanes group envs into blocks as on CUDA, so the fused kernel is CUDA's
-    options = argparse.ArgumentParser(add_help=False)
-    options.add_argument("--fused", action="store_true")
-    options.add_argument("--lanes", type=int, default=None)
-    options.add_argument("--max-registers", type=int, default=None)
-    options.add_argument("--pgs", default="block")
-    options.add_argument("--env-minor", action="store_true")
     modules = {}
     for variant in args.variant:
-        flags = options.parse_args(shlex.split(variant))
-        modules.update(recorded_modules(lambda: bench_physics(
-            "humanoid", "cpu", 1, 0.01, contacts=True, block_dim=BLOCK_DIM_CUDA, pgs=flags.pgs, env_minor=flags.env_minor,
-            fused=flags.fused, lanes=flags.lanes, max_registers=flags.max_registers)))
+        modules.update(recorded_modules(simulator_variant(shlex.split(variant))))
     if args.mujoco_warp:
         from bench.mujoco_warp import load_model, steps_per_s
 
         modules.update(recorded_modules(lambda: steps_per_s(load_model(contacts=True), 1, "cpu", nstep=1)))
     for (name, block_dim, _), module in sorted(modules.items(), key=lambda item: str(item[0])):
         start = time.perf_counter()
-        identifier, compiled = compile_cubin(module, block_dim, args.arch, args.out)
-        print(f"{identifier} block_dim {block_dim}: {'compiled' if compiled else 'cached'} in {time.perf_counter() - start:.1f} s",
+        path, compiled = compile_module(module, block_dim, args.arch, args.out)
+        print(f"{os.path.basename(os.path.dirname(path))} block_dim {block_dim}: {'compiled' if compiled else 'cached'} in {time.perf_counter() - start:.1f} s",
               flush=True)
 
 

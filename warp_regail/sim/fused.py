@@ -32,6 +32,14 @@ def block_barrier():
     ...
 
 
+@wp.func_native('asm volatile("" : "+r"(env)); return env;')
+def opaque_env(env: int) -> int:
+    """env, hidden from the optimiser: each stage derives its own addresses from it. Otherwise the compiler keeps
+    every stage's env-dependent addresses live across the whole kernel (measured with ptxas for sm_90, 8 lanes:
+    255 registers and 1.2 KB of spills; with it 216 B of spill stores)."""
+    ...
+
+
 def _kernel(stage, whole_block: bool):
     """The kernel whose body runs a stage in the fused step: where a block is one env's, a block stage's own
     (the block PGS), else the stage's `fused` one (the thread PGS)."""
@@ -44,16 +52,17 @@ def _call(kernel, names: list[str], count: str, lanes: int | None) -> list[str]:
     args = ", ".join(names)
     if lanes is None:
         if kernel.threads == "env":
-            return [f"{kernel.key}(env, {args})"]
+            return [f"{kernel.key}(opaque_env(env), {args})"]
         if kernel.threads == "element":
-            return [f"for element in range({count}):", f"    {kernel.key}(env, element, {args})"]
-        return [f"{kernel.key}(env, 0, 1, {args})"]
+            return [f"for element in range({count}):", f"    {kernel.key}(opaque_env(env), element, {args})"]
+        return [f"{kernel.key}(opaque_env(env), 0, 1, {args})"]
     if kernel.threads == "env":
-        lines = ["if active and lane == 0:", f"    {kernel.key}(env, {args})"]
+        lines = ["if active and lane == 0:", f"    {kernel.key}(opaque_env(env), {args})"]
     elif kernel.threads == "element":
-        lines = ["if active:", f"    for element in range(lane, {count}, lanes):", f"        {kernel.key}(env, element, {args})"]
+        lines = ["if active:", f"    for element in range(lane, {count}, lanes):",
+                 f"        {kernel.key}(opaque_env(env), element, {args})"]
     else:
-        lines = ["if active:", f"    {kernel.key}(env, lane, lanes, {args})"]
+        lines = ["if active:", f"    {kernel.key}(opaque_env(env), lane, lanes, {args})"]
     return lines + ["block_barrier()"]  # outside the env's branch: every thread of the block meets it
 
 
@@ -66,7 +75,7 @@ def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | 
     is None and on `envs_per_block` only through whether it is 1: the lane count is a parameter too.
     `max_registers` caps a CUDA thread's registers (the whole step in one kernel takes all 255 it may: fewer,
     with spills, let an SM hold more warps)."""
-    namespace, params, values, index = {"wp": wp, "block_barrier": block_barrier}, [], [], {}
+    namespace, params, values, index = {"wp": wp, "block_barrier": block_barrier, "opaque_env": opaque_env}, [], [], {}
     whole_block = lanes is not None and envs_per_block == 1
 
     def argument(value, annotation) -> str:
