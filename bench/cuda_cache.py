@@ -10,7 +10,8 @@ module its launches load is recorded with the block size CUDA would launch it wi
 sm_ARCH as CUBIN into OUT, under the names Warp's loader looks for; --mujoco-warp adds MuJoCo Warp's kernels of
 bench/mujoco_warp.py (its first JIT on our humanoid takes over a minute of a GPU call). A module's name holds a
 hash of its source and options, the same on any machine for the same Warp version, so run this with the GPU
-machine's Warp on PYTHONPATH; there, a copy of OUT as WARP_CACHE_PATH makes the GPU scripts put
+machine's Warp on PYTHONPATH; there, a copy of OUT as WARP_CACHE_PATH/<Warp's version> (Warp ignores modules
+directly under WARP_CACHE_PATH) makes the GPU scripts put
 bench/cached_cubin on PYTHONPATH, which has Warp load CUBIN (by default it may look for PTX, and compile). A
 module missing from OUT just compiles there, as without it.
 """
