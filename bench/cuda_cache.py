@@ -36,15 +36,13 @@ def recorded_modules(build) -> dict:
     def record(kernel, block_dim):
         seen[(kernel.module.name, block_dim or kernel.module.options["block_dim"], id(kernel.module))] = kernel.module
 
-    def recording_launch(kernel, *args, **kwargs):
-        record(kernel, kwargs.get("block_dim"))
-        return launch(kernel, *args, **kwargs)
+    def recording(launcher):
+        def launch_recorded(kernel, *args, **kwargs):
+            record(kernel, kwargs.get("block_dim"))
+            return launcher(kernel, *args, **kwargs)
+        return launch_recorded
 
-    def recording_launch_tiled(kernel, *args, **kwargs):
-        record(kernel, kwargs.get("block_dim"))
-        return launch_tiled(kernel, *args, **kwargs)
-
-    wp.launch, wp.launch_tiled = recording_launch, recording_launch_tiled
+    wp.launch, wp.launch_tiled = recording(launch), recording(launch_tiled)
     try:
         build()
     finally:

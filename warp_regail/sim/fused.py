@@ -36,7 +36,7 @@ def block_barrier():
 def opaque_env(env: int) -> int:
     """env, hidden from the optimiser: each stage derives its own addresses from it. Otherwise the compiler keeps
     every stage's env-dependent addresses live across the whole kernel (measured with ptxas for sm_90, 8 lanes:
-    255 registers and 1.2 KB of spills; with it 216 B of spill stores)."""
+    255 registers and 1.2 KB of spill stores; with it 232 B)."""
     ...
 
 
@@ -49,20 +49,19 @@ def _kernel(stage, whole_block: bool):
 def _call(kernel, names: list[str], count: str, lanes: int | None) -> list[str]:
     """The statements that run `kernel`'s body inside the env's thread (or lanes), its arguments named in
     `names`, its element count `count`."""
-    args = ", ".join(names)
+    args, env = ", ".join(names), "opaque_env(env)"
     if lanes is None:
         if kernel.threads == "env":
-            return [f"{kernel.key}(opaque_env(env), {args})"]
+            return [f"{kernel.key}({env}, {args})"]
         if kernel.threads == "element":
-            return [f"for element in range({count}):", f"    {kernel.key}(opaque_env(env), element, {args})"]
-        return [f"{kernel.key}(opaque_env(env), 0, 1, {args})"]
+            return [f"for element in range({count}):", f"    {kernel.key}({env}, element, {args})"]
+        return [f"{kernel.key}({env}, 0, 1, {args})"]
     if kernel.threads == "env":
-        lines = ["if active and lane == 0:", f"    {kernel.key}(opaque_env(env), {args})"]
+        lines = ["if active and lane == 0:", f"    {kernel.key}({env}, {args})"]
     elif kernel.threads == "element":
-        lines = ["if active:", f"    for element in range(lane, {count}, lanes):",
-                 f"        {kernel.key}(opaque_env(env), element, {args})"]
+        lines = ["if active:", f"    for element in range(lane, {count}, lanes):", f"        {kernel.key}({env}, element, {args})"]
     else:
-        lines = ["if active:", f"    {kernel.key}(opaque_env(env), lane, lanes, {args})"]
+        lines = ["if active:", f"    {kernel.key}({env}, lane, lanes, {args})"]
     return lines + ["block_barrier()"]  # outside the env's branch: every thread of the block meets it
 
 
