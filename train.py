@@ -234,7 +234,8 @@ def command_eval(args) -> dict:
     from warp_regail.tools.play import evaluate
 
     say("eval", f"loading the policy of {args.run_dir} and building {args.envs} envs")
-    return evaluate(args.run_dir, args.envs, args.seconds, args.speed, args.direction_deg, threads=args.threads)
+    return evaluate(args.run_dir, args.envs, args.seconds, args.speed, args.direction_deg, threads=args.threads,
+                    device=args.device)
 
 
 def command_plot(args) -> dict:

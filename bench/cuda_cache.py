@@ -8,7 +8,8 @@ Each variant is a set of `bench physics` flags (sim options: --fused, --lanes, -
 would give it (block_dim BLOCK_DIM_CUDA, the block PGS, Warp's CPU blocks so lanes group envs as on CUDA), every
 module its launches load is recorded with the block size CUDA would launch it with, and each is compiled for
 sm_ARCH as CUBIN into OUT, under the names Warp's loader looks for; --mujoco-warp adds MuJoCo Warp's kernels of
-bench/mujoco_warp.py (its first JIT on our humanoid takes over a minute of a GPU call). A module's name holds a
+bench/mujoco_warp.py (its first JIT on our humanoid takes over a minute of a GPU call); --train CONFIG a training
+env's (physics as a CUDA run builds it, features, goals, resets) for bench/gpu_segment.sh. A module's name holds a
 hash of its source and options, the same on any machine for the same Warp version, so run this with the GPU
 machine's Warp on PYTHONPATH; there, a copy of OUT as WARP_CACHE_PATH/<Warp's version> (Warp ignores modules
 directly under WARP_CACHE_PATH) makes the GPU scripts put
@@ -80,17 +81,42 @@ def simulator_variant(argv: list[str]):
                                  max_registers=flags.max_registers)
 
 
+def train_variant(path: str):
+    """What builds, on the CPU, the env of training config `path` as a CUDA run builds it, and steps it through resets."""
+    import dataclasses
+
+    import torch
+
+    from warp_regail.config import load_config
+    from warp_regail.runner import env_settings, load_character, training_clip
+    from warp_regail.task.env import Env
+
+    def build():
+        config = load_config(path)
+        character = load_character(config.character)
+        settings = dataclasses.replace(env_settings(config, 4, cuda=True), block_dim=BLOCK_DIM_CUDA, pgs="block")
+        env = Env(character, training_clip(config, character), settings, "cpu", seed=0)
+        env.reset()
+        generator = torch.Generator().manual_seed(0)
+        for _ in range(40):  # random actions fall within 40 control steps: resets run too
+            env.step(2.0 * torch.rand(4, env.num_actions, generator=generator) - 1.0)
+    return build
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", required=True, help="the cache directory to fill (WARP_CACHE_PATH on the GPU)")
     parser.add_argument("--arch", type=int, default=90, help="the GPU's compute capability, e.g. 90 for H100/H200")
     parser.add_argument("--variant", action="append", default=[], help='bench physics sim flags, e.g. "--fused --lanes 8"')
+    parser.add_argument("--train", action="append", default=[], help="a training config whose env's kernels to add")
     parser.add_argument("--mujoco-warp", action="store_true", help="also MuJoCo Warp's kernels of bench/mujoco_warp.py")
     args = parser.parse_args()
     wp.config.enable_cpu_blocks = True  # lanes group envs into blocks as on CUDA, so the fused kernel is CUDA's
     modules = {}
     for variant in args.variant:
         modules.update(recorded_modules(simulator_variant(shlex.split(variant))))
+    for path in args.train:
+        modules.update(recorded_modules(train_variant(path)))
     if args.mujoco_warp:
         from bench.mujoco_warp import load_model, steps_per_s
 

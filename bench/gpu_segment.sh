@@ -25,6 +25,7 @@ config=(${CONFIG:+--config "$CONFIG"})
 read -ra overrides <<< "${OVERRIDES:-}"
 mkdir -p "$out/walk"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
+source bench/gpu_cache.sh  # with carry .cache-cuda (bench/cuda_cache.py --train): the env's kernels compiled ahead
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null
 
 if [ "$profile" = 1 ]; then

@@ -11,12 +11,8 @@ seconds=${2:-570}
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
 deadline=$((SECONDS + seconds))
-# Warp's cache root is WARP_CACHE_PATH/<its version>: modules directly under WARP_CACHE_PATH are ignored (measured)
-version=$(python3 -c "import warp; print(warp.config.version)")
-rm -rf /tmp/wc && mkdir -p "/tmp/wc/$version"
-for cache in .cache-cuda .cache-mjw; do [ -d "$cache" ] && cp -r "$cache"/. "/tmp/wc/$version/"; done
-export WARP_CACHE_PATH=/tmp/wc PYTHONPATH="$PWD/bench/cached_cubin:$PWD${PYTHONPATH:+:$PYTHONPATH}"
-echo "kernel cache: $(ls "/tmp/wc/$version" | wc -l) modules compiled ahead for Warp $version"
+export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
+source bench/gpu_cache.sh
 {
   rm -rf /tmp/fused && mkdir -p /tmp/fused
   OUT=/tmp/fused bash bench/gpu_fused.sh $((seconds * 45 / 100))

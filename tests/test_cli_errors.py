@@ -52,6 +52,7 @@ CASES = [
     ("eval --run-dir RUN --speed fast", 2, "argument --speed: must be a number, got 'fast'"),
     ("eval --run-dir RUN --speed 1 --direction-deg inf", 2, "argument --direction-deg: must be a finite number, got inf"),
     ("eval --run-dir RUN --direction-deg 30", 1, "--direction-deg needs --speed"),
+    ("eval --run-dir RUN --device tpu", 1, "--device tpu: not a device (cpu, cuda or cuda:N)"),
     ("eval --run-dir RUN --envs 2 --threads 4", 1, "--threads 4: more than the 2 envs"),
     ("plot --run-dir EMPTY --out c.png", 1, "EMPTY: no metrics.jsonl there"),
     ("plot --run-dir RUN --out FILE/c.png", 1, "--out FILE/c.png: cannot write there (Not a directory)"),

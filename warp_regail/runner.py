@@ -96,25 +96,27 @@ def training_clip(config: Config, character):
 def make_env(config: Config, num_envs: int | None = None, seed: int | None = None, projectiles: int = 0,
              device: str | None = None, first_env: int = 0) -> Env:
     character = load_character(config.character)
-    clip = training_clip(config, character)
-    e, t = config.env, config.task
-    num_envs = num_envs or e.num_envs
     device = device or config.device
-    cuda = device.startswith("cuda")
+    settings = env_settings(config, num_envs or config.env.num_envs, device.startswith("cuda"), projectiles, first_env)
+    return Env(character, training_clip(config, character), settings, device, config.seed if seed is None else seed)
+
+
+def env_settings(config: Config, num_envs: int, cuda: bool, projectiles: int = 0, first_env: int = 0) -> EnvSettings:
+    """What a run's env is built with on CUDA or on the CPU."""
+    e, t = config.env, config.task
     # CUDA runs the pipeline's graph, which spreads an env's stages over lanes, unless env.lanes asks for the fused step
     fused = e.lanes > 0 if cuda else e.fused
     lanes = e.lanes if cuda and e.lanes else None
     # 0: this process's share of the cores (torchrun's ranks on this machine split them), at most one per env
     cores = max(1, (os.cpu_count() or 1) // int(os.environ.get("LOCAL_WORLD_SIZE", "1")))
     threads = min(e.threads or cores, num_envs) if fused else 1
-    settings = EnvSettings(num_envs=num_envs, control_hz=e.control_hz, timestep=1.0 / e.physics_hz,
-                           episode_seconds=e.episode_seconds,
-                           fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,
-                           fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
-                           speed_error_scale=t.speed_error_scale if t.speed_reward == "exp" else 0.0,
-                           first_env=first_env, pgs=None if e.pgs == "auto" else e.pgs, env_minor=e.env_minor,
-                           fused=fused, threads=threads, lanes=lanes)
-    return Env(character, clip, settings, device, config.seed if seed is None else seed)
+    return EnvSettings(num_envs=num_envs, control_hz=e.control_hz, timestep=1.0 / e.physics_hz,
+                       episode_seconds=e.episode_seconds,
+                       fixed_gains=e.fixed_gains, terrain=e.terrain, goals=t.goals, observation=t.observation,
+                       fall_fraction=t.fall_fraction, fall_penalty=t.fall_penalty, projectiles=projectiles,
+                       speed_error_scale=t.speed_error_scale if t.speed_reward == "exp" else 0.0,
+                       first_env=first_env, pgs=None if e.pgs == "auto" else e.pgs, env_minor=e.env_minor,
+                       fused=fused, threads=threads, lanes=lanes)
 
 
 def policy_file(run_dir: str) -> str | None:

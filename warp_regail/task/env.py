@@ -48,6 +48,7 @@ class EnvSettings:
     fused: bool = False  # Simulator(fused=...)
     threads: int = 1  # Simulator(threads=...)
     lanes: int | None = None  # Simulator(lanes=...)
+    block_dim: int | None = None  # Simulator(block_dim=...): None = its default for the device
 
 
 def action_layout(character: Character, fixed_gains: bool) -> tuple:
@@ -75,7 +76,8 @@ class Env:
         self.sim = Simulator(character, n, device, timestep=settings.timestep, substeps=substeps, fixed_gains=settings.fixed_gains,
                              contacts=True, terrain=self.terrain if terrain_config.kind != "flat" else None,
                              projectiles=settings.projectiles, pgs=settings.pgs, env_minor=settings.env_minor,
-                             fused=settings.fused, threads=settings.threads, lanes=settings.lanes)
+                             fused=settings.fused, threads=settings.threads, lanes=settings.lanes,
+                             block_dim=settings.block_dim)
         self.device = self.sim.device
         self.torch_device = wp.device_to_torch(self.device)
         if wp.get_device(self.device).is_cuda:  # torch works on Warp's stream: no races with the kernels, and graphs capture

@@ -187,6 +187,7 @@ def check_blender_output(args):
 
 def check_eval(args):
     check_run("--run-dir", args.run_dir, shipped=True)
+    check_device(args.device)
     if args.speed is None and args.direction_deg is not None:
         raise input_error("--direction-deg needs --speed (a fixed goal is a speed and a direction)")
     if args.threads is not None and args.threads > args.envs:
@@ -349,6 +350,7 @@ def add_policy_commands(commands, run: dict):
     evaluation.add_argument("--seconds", type=POSITIVE_FLOAT, default=10.0, help="episode length (default 10)")
     evaluation.add_argument("--speed", type=number(float, minimum=0), help="one fixed goal speed (m/s) instead of random goals and the scenarios")
     evaluation.add_argument("--direction-deg", type=number(float), help="the fixed goal's direction from the starting heading (default 0)")
+    evaluation.add_argument("--device", default=None, help="cpu or cuda (default: the run's own)")
     evaluation.add_argument("--threads", type=POSITIVE_INT, default=None,
                             help="step the envs on this many CPU cores (default: the config's env.threads, 0 = all; the same results)")
     evaluation.add_argument("--json", action="store_true", help="print one JSON object as the last line")

@@ -186,18 +186,19 @@ def summary(result: dict, speed) -> dict:
 
 
 def evaluate(run_dir: str, num_envs: int = 16, seconds: float = 10.0, speed: float | None = None, direction_deg: float | None = None,
-             seed: int = 0, threads: int | None = None) -> dict:
+             seed: int = 0, threads: int | None = None, device: str | None = None) -> dict:
     """The paper's Fig. 8 measure over `seconds`-long episodes with the policy's mean action: goal speeds
     drawn in the range the run trained on at its last checkpoint (its goal curriculum; from
     MIN_RATIO_SPEED up) and directions within its turn range about each env's starting heading; or
-    one fixed goal (`speed`, `direction_deg`, default 0). Without a fixed goal the fixed SCENARIOS follow."""
+    one fixed goal (`speed`, `direction_deg`, default 0). Without a fixed goal the fixed SCENARIOS follow. `device`:
+    where (default: the run's config's)."""
     if num_envs < 1 or seconds <= 0:
         raise InputError(f"--envs and --seconds must be positive, got {num_envs} and {seconds}")
     if speed is None and direction_deg is not None:
         raise InputError("--direction-deg needs --speed (a fixed goal is a speed and a direction)")
     if speed is not None and speed < 0:
         raise InputError(f"--speed must be >= 0 m/s, got {speed}")
-    _, env, actor_critic = load_run(run_dir, num_envs, threads=threads)
+    _, env, actor_critic = load_run(run_dir, num_envs, device=device, threads=threads)
     report = {"run_dir": run_dir, "envs": num_envs, "seconds": seconds}
     episodes = 1 if speed is not None else 1 + len(SCENARIOS)  # one follow() each
     with progress_bar(total=episodes * int(round(seconds / env.dt)), desc="eval", unit=" steps") as bar:
