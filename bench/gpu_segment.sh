@@ -59,7 +59,8 @@ else
   start=("${config[@]}" --envs "$envs" --run-dir "$run" "env.pgs=$pgs" "env.env_minor=$env_minor" "${overrides[@]}")
 fi
 timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > "$out/train.log" 2>&1
-cp "$run"/checkpoint*.pt "$run/config.yaml" "$run/metrics.jsonl" "$out/walk/"
+cp "$run"/checkpoint*.pt "$run/config.yaml" "$out/walk/"
+tar czf "$out/logs.tar.gz" -C "$run" metrics.jsonl -C "$out" train.log && rm "$out/train.log"  # the 8 files a call returns
 ls -la "$out/walk"
 tail -n 3 "$out/train.log"
 python3 - "$run/metrics.jsonl" <<'PY'

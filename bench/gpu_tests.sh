@@ -12,5 +12,6 @@ python3 -m pip install -q --no-index --no-deps --target /tmp/site .whl-suite/*.w
 nvidia-smi --query-gpu=name,memory.total --format=csv | tee "$out/gpu.txt"
 # the repository's own package, not run.sh's installed copy: pytest imports warp_regail from the root like CI does
 export PYTHONPATH="$PWD:$PYTHONPATH"
+source bench/gpu_cache.sh  # with carry .cache-cuda: the simulator's kernels compiled ahead
 timeout -s INT "$seconds" python3 -m pytest -q -rfE -k cuda -p no:cacheprovider --durations=15 \
   --junitxml "$out/cuda.xml" "$@" tests 2>&1 | tee "$out/tests.log"

@@ -12,7 +12,8 @@ def test_profile_covers_every_stage_and_fallen_characters_carry_more_contacts(de
     fallen = bench_physics("humanoid", device, envs=2, seconds=0.2, contacts=True, state="fallen", profile=True)
     for run in (standing, fallen):
         profile = run["profile"]
-        assert {"stable_pd", "constraint_response", "projected_gauss_seidel", "contact_rows", "link_velocities"} <= set(profile)
+        assert {"stable_pd", "constraint_response", "contact_rows", "link_velocities"} <= set(profile)
+        assert {"projected_gauss_seidel", "projected_gauss_seidel_block"} & set(profile)  # the thread or the block PGS
         assert profile["joint_limit_rows"]["launches"] == 2  # the solve runs twice per substep
         assert profile["link_velocities"]["launches"] == 1 / run["substeps"]  # once per control step
         assert all(stage["us_per_substep"] > 0.0 for stage in profile.values())

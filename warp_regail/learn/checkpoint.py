@@ -141,6 +141,10 @@ def load_checkpoint(path: str, objects: dict, restore_rng: bool = True) -> dict:
             obj.load_state_dict(state[name])
         except (ValueError, KeyError, RuntimeError) as error:
             raise InputError(f"{path}: {name} does not match this run ({_one_line(error)})") from None
+        if isinstance(obj, torch.optim.Optimizer):  # tensor rates come back on the CPU: the steps need them by the params
+            for group in obj.param_groups:
+                device = group["params"][0].device
+                group.update({key: value.to(device) for key, value in group.items() if isinstance(value, torch.Tensor)})
     if restore_rng:
         set_rng_state(payload["rng"])
     return payload["extra"]
