@@ -14,7 +14,7 @@ seconds=${1:-540}
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
-[ -n "${WARP_CACHE_PATH:-}" ] && export PYTHONPATH="$PWD/bench/cached_cubin:$PYTHONPATH"  # kernels compiled ahead: bench/cuda_cache.py
+source bench/gpu_cache.sh  # with carry .cache-cuda / .cache-mjw: kernels compiled ahead (bench/cuda_cache.py)
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 deadline=$((SECONDS + seconds))
 declare -A flags=([pipeline]="" [fused]="--fused" [lanes32]="--fused --lanes 32" [lanes8]="--fused --lanes 8"

@@ -12,7 +12,7 @@ seconds=${3:-300}
 out=${OUT:-/tmp/out}
 mkdir -p "$out"
 export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
-[ -n "${WARP_CACHE_PATH:-}" ] && export PYTHONPATH="$PWD/bench/cached_cubin:$PYTHONPATH"  # kernels compiled ahead: bench/cuda_cache.py
+source bench/gpu_cache.sh  # with carry .cache-cuda / .cache-mjw: kernels compiled ahead (bench/cuda_cache.py)
 ncu=$(command -v ncu || ls /usr/local/cuda*/bin/ncu 2>/dev/null | head -1)
 [ -n "$ncu" ] || { echo "gpu_ncu: no ncu on this machine" >&2; exit 2; }
 nvidia-smi --query-gpu=name,clocks.max.sm --format=csv,noheader | tee "$out/gpu.txt"
