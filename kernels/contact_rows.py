@@ -1,6 +1,7 @@
 """Contact rows of the constraint solve (constraints.py: rows, softness, A and PGS): for each collision
-slot in contact or about to be (contacts.py finds the slots), a normal row and two friction rows with their
-Jacobians over the character's DOFs and the cubes' velocities; after the solve, the impulses kept as the
+slot in contact or about to be (contacts.py finds the slots; contact_candidates, then contact_compaction gives
+them rows), a normal row and two friction rows with their Jacobians over the character's DOFs and the cubes'
+velocities (contact_rows); after the solve, the impulses kept as the
 next substep's warm start and those external to the character added to its momentum target.
 """
 
@@ -9,7 +10,8 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import dof_motion
-from .threads import per_env
+from .constraints import ROW_LANES
+from .threads import per_env, per_lane
 
 
 @wp.func
@@ -148,10 +150,82 @@ def point_bias_acceleration(
     return wp.cross(omega, wp.cross(omega, point - wp.transform_get_translation(projectile_transform[env, cube])))
 
 
-@per_env
-def contact_rows(
+@wp.func
+def body_velocity_along(
     env: int,
-    qd: wp.array2d(dtype=float),
+    body: int,
+    point: wp.vec3,
+    direction: wp.vec3,
+    link_parent: wp.array(dtype=int),
+    link_dof_start: wp.array(dtype=int),
+    link_dof_count: wp.array(dtype=int),
+    link_transform: wp.array2d(dtype=wp.transform),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_axis_world: wp.array2d(dtype=wp.vec3),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    velocity: wp.array2d(dtype=float),
+):
+    """directionᵀ J_p v of a point fixed to a link or a cube: add_body_jacobian's row times `velocity` (the
+    character's columns, then the cubes'), without writing the row."""
+    num_links = link_parent.shape[0]
+    value = float(0.0)
+    if body < num_links:
+        arm = wp.cross(point - wp.transform_get_translation(link_transform[env, 0]), direction)
+        current = body
+        while current > 0:
+            for k in range(link_dof_count[current]):
+                motion = dof_motion(env, current, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+                along = wp.dot(direction, wp.spatial_bottom(motion)) + wp.dot(arm, wp.spatial_top(motion))
+                value += along * velocity[env, 6 + link_dof_start[current] + k]
+            current = link_parent[current]
+        for k in range(6):
+            motion = dof_motion(env, 0, k, link_dof_start, link_transform, dof_anchor_world, dof_axis_world)
+            value += (wp.dot(direction, wp.spatial_bottom(motion)) + wp.dot(arm, wp.spatial_top(motion))) * velocity[env, k]
+        return value
+    cube = body - num_links
+    column = velocity.shape[1] - 6 * (projectile_transform.shape[1] - cube)
+    arm = wp.cross(point - wp.transform_get_translation(projectile_transform[env, cube]), direction)
+    for k in range(3):
+        value += direction[k] * velocity[env, column + k] + arm[k] * velocity[env, column + 3 + k]
+    return value
+
+
+@wp.func
+def slot_bend(
+    env: int,
+    slot: int,
+    h: float,
+    gravity: wp.vec3,
+    body_a: wp.array(dtype=int),
+    body_b: wp.array(dtype=int),
+    slot_point_a: wp.array2d(dtype=wp.vec3),
+    slot_point_b: wp.array2d(dtype=wp.vec3),
+    slot_normal: wp.array2d(dtype=wp.vec3),
+    link_transform: wp.array2d(dtype=wp.transform),
+    link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
+    link_bias_acceleration: wp.array2d(dtype=wp.spatial_vector),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    projectile_velocity: wp.array2d(dtype=float),
+):
+    """½h·n·J̇qd of a slot, arcs curving in only: a point on a limb swinging at tens of rad/s follows an arc, not
+    its tangent, and within one step its distance changes by h·J v + ½h²·n·J̇qd, whose second term (mm per
+    substep) would go unseen; one curving out never loosens a row."""
+    normal = slot_normal[env, slot]
+    bending = wp.dot(normal, point_bias_acceleration(env, body_a[slot], slot_point_a[env, slot], gravity, link_transform,
+                                                     link_spatial_velocity, link_bias_acceleration, projectile_transform,
+                                                     projectile_velocity))
+    if body_b[slot] >= 0:
+        bending -= wp.dot(normal, point_bias_acceleration(env, body_b[slot], slot_point_b[env, slot], gravity, link_transform,
+                                                          link_spatial_velocity, link_bias_acceleration, projectile_transform,
+                                                          projectile_velocity))
+    return 0.5 * h * wp.min(bending, 0.0)
+
+
+@per_lane(ROW_LANES)
+def contact_candidates(
+    env: int,
+    lane: int,
+    lanes: int,
     projectile_velocity: wp.array2d(dtype=float),
     free_velocity: wp.array2d(dtype=float),
     body_a: wp.array(dtype=int),
@@ -173,79 +247,59 @@ def contact_rows(
     margin: float,
     reach: float,
     h: float,
-    time_constant: float,
-    damping_ratio: float,
-    impedance: float,
+    # output: per slot 1 penetrating, 2 within the margin or coming within it during this step at its free velocity
+    # (a fast hand or cube crosses the margin in one step; candidates are the slots within `reach`), else 0
+    slot_candidate: wp.array2d(dtype=int),
+):
+    """Which slots want contact rows; lanes over the slots."""
+    for slot in range(lane, body_a.shape[0], lanes):
+        distance = slot_distance[env, slot]
+        candidate = int(0)
+        if distance < 0.0:
+            candidate = 1
+        elif distance < margin:
+            candidate = 2
+        elif distance < reach:
+            normal = slot_normal[env, slot]
+            approach = body_velocity_along(env, body_a[slot], slot_point_a[env, slot], normal, link_parent, link_dof_start,
+                                           link_dof_count, link_transform, dof_anchor_world, dof_axis_world,
+                                           projectile_transform, free_velocity)
+            if body_b[slot] >= 0:
+                approach -= body_velocity_along(env, body_b[slot], slot_point_b[env, slot], normal, link_parent, link_dof_start,
+                                                link_dof_count, link_transform, dof_anchor_world, dof_axis_world,
+                                                projectile_transform, free_velocity)
+            bend = slot_bend(env, slot, h, gravity, body_a, body_b, slot_point_a, slot_point_b, slot_normal, link_transform,
+                             link_spatial_velocity, link_bias_acceleration, projectile_transform, projectile_velocity)
+            if distance + h * (approach + bend) < margin:
+                candidate = 2
+        slot_candidate[env, slot] = candidate
+
+
+@per_env
+def contact_compaction(
+    env: int,
+    slot_candidate: wp.array2d(dtype=int),
     num_dof_rows: int,
-    slot_impulse: wp.array2d(dtype=wp.vec3),
-    # outputs: contact rows num_dof_rows + 3k (normal), +1, +2 (friction) for the k-th slot in contact
+    # outputs: the k-th contact's slot, the count; the rows past it cleared
     contact_slot: wp.array2d(dtype=int),
     contact_count: wp.array(dtype=int),
-    row_jacobian: wp.array3d(dtype=float),
     row_active: wp.array2d(dtype=int),
-    row_reference_velocity: wp.array2d(dtype=float),
-    row_impedance: wp.array2d(dtype=float),
     row_impulse: wp.array2d(dtype=float),
     contact_overflow: wp.array(dtype=int),
 ):
-    """Compact into rows, up to the row capacity, the slots that penetrate, are within `margin`, or would
-    come within it during this step at their free velocity (a fast hand or cube crosses the margin in one
-    step; candidates are the slots within `reach`). A slot that stays in contact keeps its last impulses
-    as the warm start. Candidates met with the rows full are dropped, speculative ones first, and added to
-    contact_overflow (a running count per env, cleared by its reader)."""
+    """The candidates in slot order, penetrating ones first, up to the row capacity: those met with the rows full are
+    dropped, speculative ones first, and added to contact_overflow (a running count per env, cleared by its reader)."""
     capacity = contact_slot.shape[1]
-    nv = qd.shape[1]
-    b = 2.0 / (impedance * time_constant)
-    k = 1.0 / (impedance * impedance * time_constant * time_constant * damping_ratio * damping_ratio)
     count = int(0)
     dropped = int(0)
-    # Penetrating slots first, then the speculative ones, so that a full row budget drops the latter.
-    for phase in range(2):
-        for slot in range(body_a.shape[0]):
-            distance = slot_distance[env, slot]
-            wanted = (phase == 0 and distance < 0.0) or (phase == 1 and distance >= 0.0 and distance < reach)
-            if wanted and count >= capacity:
-                dropped += 1
-            elif wanted:
-                first = num_dof_rows + 3 * count
-                jacobian_row = 3 * count  # row_jacobian holds the contact rows only
-                normal = slot_normal[env, slot]
-                contact_jacobian(env, jacobian_row, slot, normal, body_a, body_b, slot_point_a, slot_point_b, link_parent, link_dof_start,
-                                 link_dof_count, link_transform, dof_anchor_world, dof_axis_world, projectile_transform,
-                                 row_jacobian)
-                # A point on a limb swinging at tens of rad/s follows an arc, not its tangent: within one step its
-                # distance changes by h·J v + ½h²·n·J̇qd, and the second term (mm per substep) would go unseen.
-                bending = wp.dot(normal, point_bias_acceleration(env, body_a[slot], slot_point_a[env, slot], gravity, link_transform,
-                                                                 link_spatial_velocity, link_bias_acceleration, projectile_transform,
-                                                                 projectile_velocity))
-                if body_b[slot] >= 0:
-                    bending -= wp.dot(normal, point_bias_acceleration(env, body_b[slot], slot_point_b[env, slot], gravity,
-                                                                      link_transform, link_spatial_velocity, link_bias_acceleration,
-                                                                      projectile_transform, projectile_velocity))
-                bend = 0.5 * h * wp.min(bending, 0.0)  # only arcs curving in: one curving out never loosens a row
-                predicted = distance + h * (row_dot(row_jacobian[env], jacobian_row, free_velocity[env], 0) + bend)
-                if distance < margin or predicted < margin:
-                    t1, t2 = tangent_basis(normal)
-                    for r in range(1, 3):
-                        contact_jacobian(env, jacobian_row + r, slot, wp.where(r == 1, t1, t2), body_a, body_b, slot_point_a,
-                                         slot_point_b, link_parent, link_dof_start, link_dof_count, link_transform,
-                                         dof_anchor_world, dof_axis_world, projectile_transform, row_jacobian)
-                    normal_velocity = row_dot(row_jacobian[env], jacobian_row, qd[env], 0) + row_dot(
-                        row_jacobian[env], jacobian_row, projectile_velocity[env], nv)
-                    # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.
-                    reference = -distance / h - bend
-                    if distance < 0.0:
-                        reference = (1.0 - h * b) * normal_velocity - h * k * impedance * distance - bend
-                    row_reference_velocity[env, first] = reference
-                    row_reference_velocity[env, first + 1] = 0.0
-                    row_reference_velocity[env, first + 2] = 0.0
-                    warm = slot_impulse[env, slot]
-                    for r in range(3):
-                        row_active[env, first + r] = 1
-                        row_impedance[env, first + r] = impedance
-                        row_impulse[env, first + r] = warm[r]
+    for phase in range(1, 3):
+        for slot in range(slot_candidate.shape[1]):
+            if slot_candidate[env, slot] == phase:
+                if count < capacity:
                     contact_slot[env, count] = slot
                     count += 1
+                else:
+                    dropped += 1
     for c in range(count, capacity):
         for r in range(3):
             row_active[env, num_dof_rows + 3 * c + r] = 0
@@ -254,6 +308,83 @@ def contact_rows(
     contact_count[env] = count
     if dropped > 0:
         contact_overflow[env] = contact_overflow[env] + dropped
+
+
+@per_lane(ROW_LANES)
+def contact_rows(
+    env: int,
+    lane: int,
+    lanes: int,
+    qd: wp.array2d(dtype=float),
+    projectile_velocity: wp.array2d(dtype=float),
+    body_a: wp.array(dtype=int),
+    body_b: wp.array(dtype=int),
+    slot_point_a: wp.array2d(dtype=wp.vec3),
+    slot_point_b: wp.array2d(dtype=wp.vec3),
+    slot_normal: wp.array2d(dtype=wp.vec3),
+    slot_distance: wp.array2d(dtype=float),
+    link_parent: wp.array(dtype=int),
+    link_dof_start: wp.array(dtype=int),
+    link_dof_count: wp.array(dtype=int),
+    link_transform: wp.array2d(dtype=wp.transform),
+    dof_anchor_world: wp.array2d(dtype=wp.vec3),
+    dof_axis_world: wp.array2d(dtype=wp.vec3),
+    projectile_transform: wp.array2d(dtype=wp.transform),
+    link_spatial_velocity: wp.array2d(dtype=wp.spatial_vector),
+    link_bias_acceleration: wp.array2d(dtype=wp.spatial_vector),
+    gravity: wp.vec3,
+    h: float,
+    time_constant: float,
+    damping_ratio: float,
+    impedance: float,
+    num_dof_rows: int,
+    slot_impulse: wp.array2d(dtype=wp.vec3),
+    contact_slot: wp.array2d(dtype=int),
+    contact_count: wp.array(dtype=int),
+    # outputs: contact rows num_dof_rows + 3k (normal), +1, +2 (friction) for the k-th contact
+    row_jacobian: wp.array3d(dtype=float),
+    row_active: wp.array2d(dtype=int),
+    row_reference_velocity: wp.array2d(dtype=float),
+    row_impedance: wp.array2d(dtype=float),
+    row_impulse: wp.array2d(dtype=float),
+):
+    """The rows of each contact of contact_compaction: Jacobians, reference velocities, and the slot's last
+    impulses as the warm start (a slot that stays in contact keeps them); lanes over the contacts."""
+    nv = qd.shape[1]
+    b = 2.0 / (impedance * time_constant)
+    k = 1.0 / (impedance * impedance * time_constant * time_constant * damping_ratio * damping_ratio)
+    for c in range(lane, contact_count[env], lanes):
+        slot = contact_slot[env, c]
+        first = num_dof_rows + 3 * c
+        jacobian_row = 3 * c  # row_jacobian holds the contact rows only
+        normal = slot_normal[env, slot]
+        t1, t2 = tangent_basis(normal)
+        for r in range(3):
+            direction = normal
+            if r == 1:
+                direction = t1
+            elif r == 2:
+                direction = t2
+            contact_jacobian(env, jacobian_row + r, slot, direction, body_a, body_b, slot_point_a, slot_point_b, link_parent,
+                             link_dof_start, link_dof_count, link_transform, dof_anchor_world, dof_axis_world,
+                             projectile_transform, row_jacobian)
+        normal_velocity = row_dot(row_jacobian[env], jacobian_row, qd[env], 0) + row_dot(
+            row_jacobian[env], jacobian_row, projectile_velocity[env], nv)
+        bend = slot_bend(env, slot, h, gravity, body_a, body_b, slot_point_a, slot_point_b, slot_normal, link_transform,
+                         link_spatial_velocity, link_bias_acceleration, projectile_transform, projectile_velocity)
+        # MuJoCo-style soft contact when penetrating; speculative (no crossing within the step) otherwise.
+        distance = slot_distance[env, slot]
+        reference = -distance / h - bend
+        if distance < 0.0:
+            reference = (1.0 - h * b) * normal_velocity - h * k * impedance * distance - bend
+        row_reference_velocity[env, first] = reference
+        row_reference_velocity[env, first + 1] = 0.0
+        row_reference_velocity[env, first + 2] = 0.0
+        warm = slot_impulse[env, slot]
+        for r in range(3):
+            row_active[env, first + r] = 1
+            row_impedance[env, first + r] = impedance
+            row_impulse[env, first + r] = warm[r]
 
 
 @per_env

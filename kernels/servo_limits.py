@@ -1,7 +1,7 @@
 """Servo rows of the constraint solve (constraints.py: the problem they pose, its rows, A and PGS):
 servo_rows gives a row to each servo whose total torque τ − g (qd⁺ − qd) its predicted velocity carries
 near or past the torque limit, keeping in G a servo whose unloading would leave the step ill-posed, and
-servo_condensation takes those servos out of the gathered rows' metric (G → G', Woodbury).
+servo_schur and servo_condensation take those servos out of the gathered rows' metric (G → G', Woodbury).
 """
 
 import warp as wp
@@ -9,7 +9,8 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import total_servo_torque
-from .threads import per_env
+from .constraints import ROW_LANES
+from .threads import per_env, per_lane
 
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
@@ -151,8 +152,22 @@ def servo_rows(
             return  # G's own: no servo out of G to blame
 
 
+@wp.func
+def servo_block(env: int, row_index: wp.array2d(dtype=int), row_count: wp.array(dtype=int), dofs: int, num_dof_rows: int):
+    """Where the servo rows sit among the gathered rows (after the limit rows: one block): its first, its size."""
+    first = int(0)
+    s = int(0)
+    for a in range(row_count[env]):
+        r = row_index[env, a]
+        if r >= dofs and r < num_dof_rows:
+            if s == 0:
+                first = a
+            s += 1
+    return wp.vec2i(first, s)
+
+
 @per_env
-def servo_condensation(
+def servo_schur(
     env: int,
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
@@ -160,31 +175,20 @@ def servo_condensation(
     h: float,
     num_dof_rows: int,
     rows_added: wp.array(dtype=int),
-    # scratch
+    delassus: wp.array2d(dtype=float),
+    # outputs (scratch of servo_condensation)
     schur: wp.array2d(dtype=float),
     servo_columns: wp.array2d(dtype=float),
-    solve: wp.array2d(dtype=float),
-    # in/out: the gathered rows in the metric of G on entry, of G' (the servos of the rows out of G) on exit
-    row_bias: wp.array2d(dtype=float),
-    delassus: wp.array2d(dtype=float),
 ):
-    """[A b] += A_:S K⁻¹ [A_S: b_S] with K = (h Γ)⁻¹ − A_SS over the servo rows S (gathered after the limit
-    rows: one block), K factored by LU without pivoting (its leading blocks are those of steps with fewer
-    servos out of G, well posed as servo_rows checked)."""
+    """K = (h Γ)⁻¹ − A_SS over the servo rows S, factored by LU without pivoting (its leading blocks are those of
+    steps with fewer servos out of G, well posed as servo_rows checked), and A_:S as it is before the condensation
+    changes it."""
     if rows_added[env] == 0:
         return
     n = row_count[env]
     dofs = servo_gain.shape[1]
-    first = int(0)
-    s = int(0)
-    for a in range(n):
-        r = row_index[env, a]
-        if r >= dofs and r < num_dof_rows:
-            if s == 0:
-                first = a
-            s += 1
-    if s == 0:
-        return
+    block = servo_block(env, row_index, row_count, dofs, num_dof_rows)
+    first, s = block[0], block[1]
     for j in range(s):
         for k in range(s):
             schur[env, j * s + k] = -delassus[env, (first + j) * n + first + k]
@@ -199,23 +203,52 @@ def servo_condensation(
     for a in range(n):
         for j in range(s):
             servo_columns[env, a * s + j] = delassus[env, a * n + first + j]
-    for c in range(n + 1):  # the columns of A, then b; a column's servo entries are read before it is written
+
+
+@per_lane(ROW_LANES)
+def servo_condensation(
+    env: int,
+    lane: int,
+    lanes: int,
+    row_index: wp.array2d(dtype=int),
+    row_count: wp.array(dtype=int),
+    servo_gain: wp.array2d(dtype=float),
+    num_dof_rows: int,
+    rows_added: wp.array(dtype=int),
+    schur: wp.array2d(dtype=float),
+    servo_columns: wp.array2d(dtype=float),
+    # scratch: each lane's K⁻¹ column, entry j at j·lanes + lane
+    solve: wp.array2d(dtype=float),
+    # in/out: the gathered rows in the metric of G on entry, of G' (the servos of the rows out of G) on exit
+    row_bias: wp.array2d(dtype=float),
+    delassus: wp.array2d(dtype=float),
+):
+    """[A b] += A_:S K⁻¹ [A_S: b_S] (servo_schur's K and A_:S); lanes over the columns of A, then b, each read
+    in its servo entries before it is written."""
+    if rows_added[env] == 0:
+        return
+    n = row_count[env]
+    block = servo_block(env, row_index, row_count, servo_gain.shape[1], num_dof_rows)
+    first, s = block[0], block[1]
+    if s == 0:
+        return
+    for c in range(lane, n + 1, lanes):
         for j in range(s):
             if c < n:
-                solve[env, j] = delassus[env, (first + j) * n + c]
+                solve[env, j * lanes + lane] = delassus[env, (first + j) * n + c]
             else:
-                solve[env, j] = row_bias[env, first + j]
+                solve[env, j * lanes + lane] = row_bias[env, first + j]
         for j in range(s):
             for k in range(j):
-                solve[env, j] = solve[env, j] - schur[env, j * s + k] * solve[env, k]
+                solve[env, j * lanes + lane] = solve[env, j * lanes + lane] - schur[env, j * s + k] * solve[env, k * lanes + lane]
         for j in range(s - 1, -1, -1):
             for k in range(j + 1, s):
-                solve[env, j] = solve[env, j] - schur[env, j * s + k] * solve[env, k]
-            solve[env, j] = solve[env, j] / schur[env, j * s + j]
+                solve[env, j * lanes + lane] = solve[env, j * lanes + lane] - schur[env, j * s + k] * solve[env, k * lanes + lane]
+            solve[env, j * lanes + lane] = solve[env, j * lanes + lane] / schur[env, j * s + j]
         for a in range(n):
             update = float(0.0)
             for j in range(s):
-                update += servo_columns[env, a * s + j] * solve[env, j]
+                update += servo_columns[env, a * s + j] * solve[env, j * lanes + lane]
             if c < n:
                 delassus[env, a * n + c] = delassus[env, a * n + c] + update
             else:

@@ -2,8 +2,8 @@
 the order they run (Simulator replays them, on CUDA as one graph per control step).
 
 A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
-the free velocity → [cubes' free velocity] → [collision slots → contact rows] → 2 × ([joint-limit rows] →
-servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS → applied impulses →
+the free velocity → [cubes' free velocity] → [collision slots → contact candidates, compaction, rows] → 2 × ([joint-limit rows] →
+servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo Schur complement and condensation → PGS → applied impulses →
 U⁻¹Jᵀλ → constrained velocity) → [servo rows past their limits → the same solve again, for the envs that got some] → applied servo torque →
 [contact impulses kept as warm starts, external ones added to the momentum target] → semi-implicit Euler
 of the character [and the cubes] → FK → spatial inertias → [momentum projection]. A control step ends
@@ -168,7 +168,7 @@ def record_substep(sim) -> list:
 
 def record_solve(sim) -> list:
     """The constraint solve of a substep that has rows (servos or contacts), into sim.velocity: 2 × ([joint-
-    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo condensation → PGS →
+    limit rows] → servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo Schur complement and condensation → PGS →
     applied impulses → U⁻¹Jᵀλ → constrained velocity), the first pass predicted from the free velocity, the
     second from the first's (its Delassus matrix rebuilt only where it added rows, else the first's swept
     again); with servos a third for the servo rows past their limits (the same solve again, for the envs
@@ -204,10 +204,15 @@ def record_solve(sim) -> list:
                    sim.left_count, sim.right_extent], [sim.delassus]),
         ]
         if servos:
-            launches.append(launch(sim, servo_limits.servo_condensation, n,
-                                   [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_added,
-                                   sim.servo_schur, sim.servo_columns, sim.servo_solve],
-                                   [sim.row_bias, sim.delassus]))
+            launches += [
+                launch(sim, servo_limits.servo_schur, n,
+                       [sim.row_index, sim.row_count, sim.servo_gain, h, sim.num_dof_rows, sim.rows_added, sim.delassus],
+                       [sim.servo_schur, sim.servo_columns]),
+                launch(sim, servo_limits.servo_condensation, (n, constraints.ROW_LANES),
+                       [sim.row_index, sim.row_count, sim.servo_gain, sim.num_dof_rows, sim.rows_added, sim.servo_schur,
+                       sim.servo_columns, sim.servo_solve],
+                       [sim.row_bias, sim.delassus]),
+            ]
         launches += [
             launch_pgs(sim, [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus,
                              sim.pgs_iterations, sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h,
@@ -259,18 +264,24 @@ def record_collision(sim) -> list:
 def record_contacts(sim) -> list:
     """Collision slots at the current poses, then the contact rows of the slots within reach."""
     m, s, n, sl = sim.model, sim.state, sim.num_envs, sim.slots
-    rows = launch(sim, contact_rows.contact_rows, n,
-                  [s.qd, sim.projectile_velocity_array, sim.free_velocity, sl.body_a, sl.body_b, sim.slot_point_a,
-                  sim.slot_point_b, sim.slot_normal, sim.slot_distance, m.link_parent, m.link_dof_start,
-                  m.link_dof_count, s.link_transform, s.dof_anchor_world, s.dof_axis_world,
-                  sim.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, sim.gravity,
-                  sim.contact_margin, contact_reach(sim), sim.timestep, sim.contact_time_constant,
-                  CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_dof_rows, sim.slot_impulse],
-                  [sim.contact_slot, sim.contact_count, sim.row_jacobian, sim.row_active, sim.row_reference_velocity,
-                  sim.row_impedance, sim.row_impulse, sim.contact_overflow])
+    bodies = [sl.body_a, sl.body_b, sim.slot_point_a, sim.slot_point_b, sim.slot_normal, sim.slot_distance, m.link_parent,
+              m.link_dof_start, m.link_dof_count, s.link_transform, s.dof_anchor_world, s.dof_axis_world,
+              sim.projectile_transform_array, s.link_spatial_velocity, s.link_bias_acceleration, sim.gravity]
+    lanes = (n, constraints.ROW_LANES)
+    rows = [
+        launch(sim, contact_rows.contact_candidates, lanes,
+               [sim.projectile_velocity_array, sim.free_velocity] + bodies + [sim.contact_margin, contact_reach(sim), sim.timestep],
+               [sim.slot_candidate]),
+        launch(sim, contact_rows.contact_compaction, n, [sim.slot_candidate, sim.num_dof_rows],
+               [sim.contact_slot, sim.contact_count, sim.row_active, sim.row_impulse, sim.contact_overflow]),
+        launch(sim, contact_rows.contact_rows, lanes,
+               [s.qd, sim.projectile_velocity_array] + bodies + [sim.timestep, sim.contact_time_constant,
+               CONTACT_DAMPING_RATIO, CONTACT_IMPEDANCE, sim.num_dof_rows, sim.slot_impulse, sim.contact_slot, sim.contact_count],
+               [sim.row_jacobian, sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse]),
+    ]
     # Every substep's distances enter the running minimum: a control step's last pose alone misses most.
     deepest = launch_elements(sim, contact_kernels.track_deepest, sim.slot_distance.shape[1], [sim.slot_distance], [sim.slot_deepest])
-    return record_collision(sim) + [deepest, rows]
+    return record_collision(sim) + [deepest] + rows
 
 
 def record_velocities(sim) -> list:

@@ -249,7 +249,7 @@ class Simulator(Oracle):
         self.delassus = lanes((n, rows * rows))  # packed row_count × row_count
         self.servo_schur = zeros((n, dofs * dofs))  # K = (h Γ)⁻¹ − A_SS over the servo rows, and its LU
         self.servo_columns = zeros((n, rows * dofs))  # A_:S before condensation
-        self.servo_solve = zeros((n, dofs))
+        self.servo_solve = lanes((n, constraints.ROW_LANES * dofs))  # a column of K⁻¹ [A_S: b_S] per lane
         self.servo_unloaded = zeros((n, nv, nv))  # the symmetric part of G without the servos of the rows, eliminated
         self.rows_changed = wp.ones(n, dtype=int, device=self.device)  # the envs whose solve runs (servo_rows' last pass)
         self.rows_added = wp.ones(n, dtype=int, device=self.device)  # ... and whose rows are gathered and A built anew
@@ -271,6 +271,7 @@ class Simulator(Oracle):
         self.contact_slot, self.contact_count = zeros((n, max_contacts), int), zeros(n, int)
         self.contact_overflow = zeros(n, int)  # contact candidates dropped with the rows full, summed over substeps
         self.slot_impulse = zeros((n, slots), wp.vec3)
+        self.slot_candidate = self._zeros((n, slots), int, env_minor=False)  # indexed by the lanes over slots
         self.slot_deepest = zeros((n, slots))
         self.slot_deepest.fill_(contact_kernels.FAR)
         flat = terrain or Terrain(TerrainConfig(kind="flat", size_m=1.0, cell_m=0.5), n, self.device)
