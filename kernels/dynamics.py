@@ -456,34 +456,44 @@ def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp
     lower_solve(lu, dof_parent, x, column)
 
 
-@per_env
-def implicit_factor_solve(
+@per_element
+def implicit_matrix(
     env: int,
+    i: int,
     dof_parent: wp.array(dtype=int),
     H: wp.array3d(dtype=float),
     inertia_diagonal: wp.array2d(dtype=float),
     D: wp.array3d(dtype=float),
     coriolis_step: float,
     rhs: wp.array2d(dtype=float),
-    qd: wp.array2d(dtype=float),
-    h: float,
     # outputs
     factor: wp.array3d(dtype=float),
     free_velocity: wp.array3d(dtype=float),
 ):
-    """The velocity after the step without constraints, qd + h G⁻¹ rhs with G = H + diag + θh D
-    (coriolis_step = θh); the LU of G stays in `factor` for the constraint response. `free_velocity`
-    is the (num_envs, nv, 1) view of a (num_envs, nv) array: the solve works on a column."""
-    nv = H.shape[1]
-    for i in range(nv):
-        # Only the tree's structural entries (i with itself and its ancestors): the factor reads no others.
-        factor[env, i, i] = H[env, i, i] + coriolis_step * D[env, i, i] + inertia_diagonal[env, i]
-        j = dof_parent[i]
-        while j >= 0:
-            factor[env, i, j] = H[env, i, j] + coriolis_step * D[env, i, j]
-            factor[env, j, i] = H[env, j, i] + coriolis_step * D[env, j, i]
-            j = dof_parent[j]
-        free_velocity[env, i, 0] = rhs[env, i]
+    """DOF i's entries of G = H + diag + θh D (coriolis_step = θh) into `factor`, on the tree's structural entries
+    only (i with itself and its ancestors: the factor reads no others), and rhs_i into the free velocity's column,
+    for implicit_factor_solve. `free_velocity` is the (num_envs, nv, 1) view of a (num_envs, nv) array."""
+    factor[env, i, i] = H[env, i, i] + coriolis_step * D[env, i, i] + inertia_diagonal[env, i]
+    j = dof_parent[i]
+    while j >= 0:
+        factor[env, i, j] = H[env, i, j] + coriolis_step * D[env, i, j]
+        factor[env, j, i] = H[env, j, i] + coriolis_step * D[env, j, i]
+        j = dof_parent[j]
+    free_velocity[env, i, 0] = rhs[env, i]
+
+
+@per_env
+def implicit_factor_solve(
+    env: int,
+    dof_parent: wp.array(dtype=int),
+    qd: wp.array2d(dtype=float),
+    h: float,
+    # in/out: G and rhs (implicit_matrix) on entry; the LU of G, for the constraint response, and the free velocity
+    factor: wp.array3d(dtype=float),
+    free_velocity: wp.array3d(dtype=float),
+):
+    """The velocity after the step without constraints, qd + h G⁻¹ rhs."""
+    nv = factor.shape[1]
     lu_factor(factor[env], dof_parent)
     lu_solve(factor[env], dof_parent, free_velocity[env], 0)
     for i in range(nv):

@@ -56,10 +56,12 @@ class Oracle:
             return wp.zeros(shape, dtype=float, device=self.device)
 
         # The step's solve with no servo terms, θ = 0, qd = 0 and h = 1 returns H⁻¹ rhs.
-        wp.launch(dynamics.implicit_factor_solve, dim=n, device=self.device,
+        factor = zeros(n, nv, nv)
+        wp.launch(dynamics.implicit_matrix, dim=(n, nv), device=self.device,
                   inputs=[self.model.dof_parent, self.state.mass_matrix, zeros(n, nv), self.state.bias_velocity_derivative, 0.0,
-                          wp.array(rhs, dtype=float, device=self.device), zeros(n, nv), 1.0],
-                  outputs=[zeros(n, nv, nv), qdd])
+                          wp.array(rhs, dtype=float, device=self.device), factor, qdd, 0])
+        wp.launch(dynamics.implicit_factor_solve, dim=n, device=self.device,
+                  inputs=[self.model.dof_parent, zeros(n, nv), 1.0, factor, qdd])
         return qdd.numpy()[..., 0].astype(np.float64)
 
     def bias_velocity_derivative(self) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The recorded pipeline of the simulator: each function returns the kernel launches of one stage, in
 the order they run (Simulator replays them, on CUDA as one graph per control step).
 
-A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → LU of G = H~ + θh ∂C/∂qd and
+A substep: RNEA bias C → ∂C/∂qd → CRBA H → [momentum target] → stable PD → G = H~ + θh ∂C/∂qd, its LU and
 the free velocity → [cubes' free velocity] → [collision slots → contact candidates, compaction, rows] → 2 × ([joint-limit rows] →
 servo rows → constraint response U⁻¹Jᵀ and L⁻ᵀJᵀ → J G⁻¹Jᵀ → servo Schur complement and condensation → PGS → applied impulses →
 U⁻¹Jᵀλ → constrained velocity) → [servo rows past their limits → the same solve again, for the envs that got some] → applied servo torque →
@@ -121,10 +121,10 @@ def record_substep(sim) -> list:
                [s.q, s.qd, s.bias_force, c.target, c.stiffness, c.damping, m.dof_stiffness_max, m.dof_damping_max,
                m.dof_torque_limit, m.dof_damping, m.dof_spring_stiffness, m.dof_spring_ref, h],
                [sim.servo_torque, sim.servo_gain, sim.inertia_diagonal, sim.rhs]),
-        launch(sim, dynamics.implicit_factor_solve, n,
-               [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs,
-               s.qd, h],
+        launch_elements(sim, dynamics.implicit_matrix, sim.character.nv,
+               [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs],
                [sim.factor, sim._free_velocity_column]),
+        launch(sim, dynamics.implicit_factor_solve, n, [m.dof_parent, s.qd, h], [sim.factor, sim._free_velocity_column]),
     ]
     if sim.num_projectiles:
         launches.append(launch_elements(sim, integrate.projectile_free_velocity, sim.num_projectiles,
