@@ -23,7 +23,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .spatial import force_cross, hinge_motion, inertia_times, motion_cross
-from .threads import per_element, per_env
+from .threads import block_barrier, per_block, per_element, per_env
 
 
 @wp.func
@@ -391,21 +391,29 @@ def bias_velocity_derivative(
 
 
 @wp.func
-def lu_factor(a: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int)):
+def lu_factor(a: wp.array2d(dtype=float), dof_path: wp.array2d(dtype=int), dof_depth: wp.array(dtype=int), lane: int,
+              lanes: int):
     """In-place LU without pivoting and without fill-in of a matrix with the tree's sparsity (entries only
     between a DOF and its ancestors, as in H and ∂C/∂qd), eliminating leaves first like MuJoCo's
-    mj_factorM: a = U L with U unit upper (multipliers above the diagonal) and L lower."""
-    for k in range(a.shape[0] - 1, -1, -1):
+    mj_factorM: a = U L with U unit upper (multipliers above the diagonal) and L lower. Eliminating DOF k
+    updates the pairs of its ancestors (model.dof_path), which `lanes` lanes of a block share (a barrier
+    after each k; one lane: no barrier); the multipliers are written last, each computed as every update used it."""
+    nv = a.shape[0]
+    for k in range(nv - 1, -1, -1):
         pivot = a[k, k]
-        i = dof_parent[k]
-        while i >= 0:
-            factor = a[i, k] / pivot
-            a[i, k] = factor
-            j = dof_parent[k]
-            while j >= 0:
-                a[i, j] = a[i, j] - factor * a[k, j]
-                j = dof_parent[j]
-            i = dof_parent[i]
+        d = dof_depth[k]
+        for pair in range(lane, d * d, lanes):
+            i = dof_path[k, pair // d]
+            j = dof_path[k, pair % d]
+            a[i, j] = a[i, j] - a[i, k] / pivot * a[k, j]
+        if lanes > 1:
+            block_barrier()
+    for k in range(lane, nv, lanes):
+        for m in range(dof_depth[k]):
+            i = dof_path[k, m]
+            a[i, k] = a[i, k] / a[k, k]
+    if lanes > 1:
+        block_barrier()
 
 
 @wp.func
@@ -482,19 +490,49 @@ def implicit_matrix(
     free_velocity[env, i, 0] = rhs[env, i]
 
 
+@wp.func
+def factor_solve(env: int, lane: int, lanes: int, dof_parent: wp.array(dtype=int), dof_path: wp.array2d(dtype=int),
+                 dof_depth: wp.array(dtype=int), qd: wp.array2d(dtype=float), h: float, factor: wp.array3d(dtype=float),
+                 free_velocity: wp.array3d(dtype=float)):
+    """The velocity after the step without constraints, qd + h G⁻¹ rhs: G factored by `lanes` lanes, solved by the
+    first (its two triangular passes visit one DOF after another)."""
+    lu_factor(factor[env], dof_path, dof_depth, lane, lanes)
+    if lane == 0:
+        lu_solve(factor[env], dof_parent, free_velocity[env], 0)
+        for i in range(factor.shape[1]):
+            free_velocity[env, i, 0] = qd[env, i] + h * free_velocity[env, i, 0]
+
+
 @per_env
 def implicit_factor_solve(
     env: int,
     dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
     qd: wp.array2d(dtype=float),
     h: float,
     # in/out: G and rhs (implicit_matrix) on entry; the LU of G, for the constraint response, and the free velocity
     factor: wp.array3d(dtype=float),
     free_velocity: wp.array3d(dtype=float),
 ):
-    """The velocity after the step without constraints, qd + h G⁻¹ rhs."""
-    nv = factor.shape[1]
-    lu_factor(factor[env], dof_parent)
-    lu_solve(factor[env], dof_parent, free_velocity[env], 0)
-    for i in range(nv):
-        free_velocity[env, i, 0] = qd[env, i] + h * free_velocity[env, i, 0]
+    """The velocity after the step without constraints, qd + h G⁻¹ rhs, a thread per env."""
+    factor_solve(env, 0, 1, dof_parent, dof_path, dof_depth, qd, h, factor, free_velocity)
+
+
+@per_block
+def implicit_factor_solve_block(
+    env: int,
+    lane: int,
+    lanes: int,
+    dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
+    qd: wp.array2d(dtype=float),
+    h: float,
+    factor: wp.array3d(dtype=float),
+    free_velocity: wp.array3d(dtype=float),
+):
+    """implicit_factor_solve with a block of threads per env (wp.launch_tiled, block_dim lanes), the same bits: the
+    elimination's ancestor pairs spread over the lanes. A one-thread chain of Σ depth² read-modify-writes (5588 for
+    the humanoid) is what the per-env factor waited on at 4096 envs on an H200 (14 % of a substep)."""
+    factor_solve(env, lane, lanes, dof_parent, dof_path, dof_depth, qd, h, factor, free_velocity)

@@ -29,6 +29,12 @@ WRAPPERS = {
 }
 
 
+@wp.func_native("WP_TILE_SYNC();")
+def block_barrier():
+    """__syncthreads() on CUDA; on the CPU a fiber switch when the block has more than one lane, else nothing."""
+    ...
+
+
 def generated(source: str, namespace: dict, name: str, module: str):
     """The function `name` defined by `source` in `namespace`, as if written in `module`. Warp reads a kernel's
     source through linecache, so the source is registered there under a name of its own."""

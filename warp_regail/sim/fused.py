@@ -23,13 +23,7 @@ import inspect
 
 import warp as wp
 
-from ..kernels.threads import generated
-
-
-@wp.func_native("WP_TILE_SYNC();")
-def block_barrier():
-    """__syncthreads() on CUDA; on the CPU a fiber switch when the block has more than one lane, else nothing."""
-    ...
+from ..kernels.threads import block_barrier, generated
 
 
 @wp.func_native('asm volatile("" : "+r"(env)); return env;')

@@ -55,6 +55,8 @@ class Model:
     dof_axis: wp.array
     dof_anchor: wp.array  # (num_dofs,) pivot of each hinge in its link frame (m)
     dof_parent: wp.array  # (nv,) the previous DOF on the path to the root (-1 for the first root DOF)
+    dof_path: wp.array  # (nv, deepest) each DOF's ancestors, its parent first, -1 past its depth
+    dof_depth: wp.array  # (nv,) how many ancestors each DOF has
     link_mass: wp.array
     link_com: wp.array
     link_inertia: wp.array
@@ -95,6 +97,14 @@ class Model:
         def array(values, dtype):
             return wp.array(np.asarray(values), dtype=dtype, device=device)
 
+        paths = [[] for _ in range(character.nv)]
+        for k in range(character.nv):
+            if dof_parent[k] >= 0:
+                paths[k] = [dof_parent[k]] + paths[dof_parent[k]]
+        depth = np.array([len(path) for path in paths], dtype=np.int32)
+        dof_path = np.full((character.nv, max(1, depth.max(initial=0))), -1, dtype=np.int32)
+        for k, path in enumerate(paths):
+            dof_path[k, :len(path)] = path
         parents = np.array([link.parent for link in links], dtype=np.int32)
 
         def dofs(attribute):
@@ -114,6 +124,8 @@ class Model:
             dof_axis=array(axes.astype(np.float32), wp.vec3),
             dof_anchor=array(anchors.astype(np.float32), wp.vec3),
             dof_parent=array(dof_parent.astype(np.int32), int),
+            dof_path=array(dof_path, int),
+            dof_depth=array(depth, int),
             link_mass=array(np.array([link.mass for link in links], dtype=np.float32), float),
             link_com=array(np.array([link.com for link in links], dtype=np.float32), wp.vec3),
             link_inertia=array(np.array([link.inertia for link in links], dtype=np.float32), wp.mat33),

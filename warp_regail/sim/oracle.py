@@ -61,7 +61,7 @@ class Oracle:
                   inputs=[self.model.dof_parent, self.state.mass_matrix, zeros(n, nv), self.state.bias_velocity_derivative, 0.0,
                           wp.array(rhs, dtype=float, device=self.device), factor, qdd, 0])
         wp.launch(dynamics.implicit_factor_solve, dim=n, device=self.device,
-                  inputs=[self.model.dof_parent, zeros(n, nv), 1.0, factor, qdd])
+                  inputs=[self.model.dof_parent, self.model.dof_path, self.model.dof_depth, zeros(n, nv), 1.0, factor, qdd])
         return qdd.numpy()[..., 0].astype(np.float64)
 
     def bias_velocity_derivative(self) -> np.ndarray:

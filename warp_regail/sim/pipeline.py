@@ -74,6 +74,15 @@ def launch_pgs(sim, inputs, outputs) -> Stage:
                          constraints.PGS_LANES, inputs, outputs, fused=constraints.projected_gauss_seidel)
 
 
+def launch_factor(sim, inputs, outputs) -> Stage:
+    """The LU of G and the free velocity: one thread per env, or with the block PGS ("block", CUDA's default) a
+    block of constraints.PGS_LANES threads per env sharing the elimination (the same bits)."""
+    if sim.pgs == "thread":
+        return launch(sim, dynamics.implicit_factor_solve, sim.num_envs, inputs, outputs)
+    return launch_blocks(sim, dynamics.implicit_factor_solve_block, sim.num_envs, constraints.PGS_LANES, inputs, outputs,
+                         fused=dynamics.implicit_factor_solve)
+
+
 def record_kinematics(sim) -> list:
     """FK and spatial inertias at the current q."""
     m, s, n = sim.model, sim.state, sim.num_envs
@@ -124,7 +133,7 @@ def record_substep(sim) -> list:
         launch_elements(sim, dynamics.implicit_matrix, sim.character.nv,
                [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs],
                [sim.factor, sim._free_velocity_column]),
-        launch(sim, dynamics.implicit_factor_solve, n, [m.dof_parent, s.qd, h], [sim.factor, sim._free_velocity_column]),
+        launch_factor(sim, [m.dof_parent, m.dof_path, m.dof_depth, s.qd, h], [sim.factor, sim._free_velocity_column]),
     ]
     if sim.num_projectiles:
         launches.append(launch_elements(sim, integrate.projectile_free_velocity, sim.num_projectiles,
