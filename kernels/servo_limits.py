@@ -10,7 +10,7 @@ wp.set_module_options({"enable_backward": False})  # forward simulation only: no
 
 from .dynamics import total_servo_torque
 from .constraints import ROW_LANES
-from .threads import per_env, per_lane
+from .threads import block_barrier, per_block, per_env, per_lane
 
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
@@ -18,10 +18,13 @@ SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it g
 @wp.func
 def symmetric_unloaded_factor(
     env: int,
+    lane: int,
+    lanes: int,
     dofs: int,
     servo_gain: wp.array2d(dtype=float),
     dof_armature: wp.array(dtype=float),
-    dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
     H: wp.array3d(dtype=float),
     D: wp.array3d(dtype=float),
     inertia_diagonal: wp.array2d(dtype=float),
@@ -32,39 +35,128 @@ def symmetric_unloaded_factor(
     row_impulse: wp.array2d(dtype=float),
 ):
     """Leaf-first elimination of the symmetric part of G' (the servos with rows out of G), returning a
-    servo to G where its own DOF falls below its armature; the first DOF that still does, or −1."""
+    servo to G where its own DOF falls below its armature; the first DOF that still does, or −1. `lanes`
+    lanes of a block share each DOF's entries and ancestor pairs (barriers between; the first lane returns
+    the servos), with the same bits as one."""
     nv = H.shape[1]
-    for i in range(nv):  # on the tree's structural entries
+    for i in range(lane, nv, lanes):  # on the tree's structural entries
         unloaded[env, i, i] = H[env, i, i] + coriolis_step * D[env, i, i] + inertia_diagonal[env, i]
         if i >= 6 and row_active[env, dofs + i - 6] != 0:
             unloaded[env, i, i] = unloaded[env, i, i] - h * servo_gain[env, i - 6]
-        j = dof_parent[i]
-        while j >= 0:
+        for m in range(dof_depth[i]):
+            j = dof_path[i, m]
             value = H[env, i, j] + 0.5 * coriolis_step * (D[env, i, j] + D[env, j, i])
             unloaded[env, i, j] = value
             unloaded[env, j, i] = value
-            j = dof_parent[j]
+    if lanes > 1:
+        block_barrier()
     for k in range(nv - 1, -1, -1):
         floor = float(0.0)
         if k >= 6:
             floor = dof_armature[k - 6]
             r = dofs + k - 6
-            if row_active[env, r] != 0 and unloaded[env, k, k] < floor:
+            if lane == 0 and row_active[env, r] != 0 and unloaded[env, k, k] < floor:
                 row_active[env, r] = 0
                 row_impulse[env, r] = 0.0
                 unloaded[env, k, k] = unloaded[env, k, k] + h * servo_gain[env, k - 6]
+            if lanes > 1:
+                block_barrier()
         pivot = unloaded[env, k, k]
         if pivot <= floor:
             return k
-        i = dof_parent[k]
-        while i >= 0:
-            factor = unloaded[env, i, k] / pivot
-            j = dof_parent[k]
-            while j >= 0:
-                unloaded[env, i, j] = unloaded[env, i, j] - factor * unloaded[env, k, j]
-                j = dof_parent[j]
-            i = dof_parent[i]
+        d = dof_depth[k]
+        for pair in range(lane, d * d, lanes):
+            i = dof_path[k, pair // d]
+            j = dof_path[k, pair % d]
+            unloaded[env, i, j] = unloaded[env, i, j] - unloaded[env, i, k] / pivot * unloaded[env, k, j]
+        if lanes > 1:
+            block_barrier()
     return -1
+
+
+@wp.func
+def servo_rows_lanes(
+    env: int,
+    lane: int,
+    lanes: int,
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    refine: int,
+    after_limit_rows: int,
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+    dof_torque_limit: wp.array(dtype=float),
+    dof_armature: wp.array(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
+    H: wp.array3d(dtype=float),
+    D: wp.array3d(dtype=float),
+    inertia_diagonal: wp.array2d(dtype=float),
+    coriolis_step: float,
+    h: float,
+    unloaded: wp.array3d(dtype=float),
+    servo_count: wp.array(dtype=int),
+    row_active: wp.array2d(dtype=int),
+    row_reference_velocity: wp.array2d(dtype=float),
+    row_impedance: wp.array2d(dtype=float),
+    row_impulse: wp.array2d(dtype=float),
+    rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
+):
+    """servo_rows by `lanes` lanes of a block: the first decides the rows and returns servos to G, every lane
+    shares the checks' elimination; the counts pass between them through servo_count."""
+    dofs = servo_gain.shape[1]
+    if lane == 0:
+        band = wp.where(refine == 2, 1.0, SERVO_BAND)
+        added = int(0)  # rows new to this substep's solves (all of them in the first pass)
+        for i in range(dofs):
+            r = dofs + i
+            if refine == 0 or row_active[env, r] == 0:
+                gain = servo_gain[env, i]
+                torque = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
+                limit = dof_torque_limit[i]
+                if gain > 0.0 and wp.abs(torque) > band * limit:
+                    if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
+                        row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
+                    row_active[env, r] = 1
+                    row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
+                    row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
+                    added += 1
+                else:
+                    row_active[env, r] = 0
+                    row_impulse[env, r] = 0.0
+        rows_changed[env] = wp.where(refine < 2 or added > 0, 1, 0)
+        # The second pass rebuilds the Delassus matrix only if it or joint_limit_rows (run before it when
+        # after_limit_rows) added rows; without, it sweeps the first's matrix again.
+        earlier = refine == 1 and after_limit_rows != 0 and rows_added[env] != 0
+        rows_added[env] = wp.where(refine == 0 or added > 0 or earlier, 1, 0)
+        servo_count[env] = added
+    if lanes > 1:
+        block_barrier()
+    if servo_count[env] == 0:
+        return  # the rows kept were checked when they came
+    for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
+        failed = symmetric_unloaded_factor(env, lane, lanes, dofs, servo_gain, dof_armature, dof_path, dof_depth, H, D,
+                                           inertia_diagonal, coriolis_step, h, unloaded, row_active, row_impulse)
+        if failed < 0:
+            return
+        if lane == 0:
+            returned = int(0)  # the servos out of G below the failing DOF go back
+            for i in range(dofs):
+                if row_active[env, dofs + i] != 0:
+                    j = 6 + i
+                    while j >= 0 and j != failed:
+                        j = dof_parent[j]
+                    if j == failed:
+                        row_active[env, dofs + i] = 0
+                        row_impulse[env, dofs + i] = 0.0
+                        returned += 1
+            servo_count[env] = returned
+        if lanes > 1:
+            block_barrier()
+        if servo_count[env] == 0:
+            return  # G's own: no servo out of G to blame
 
 
 @per_env
@@ -79,6 +171,8 @@ def servo_rows(
     dof_torque_limit: wp.array(dtype=float),
     dof_armature: wp.array(dtype=float),
     dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
     H: wp.array3d(dtype=float),
     D: wp.array3d(dtype=float),
     inertia_diagonal: wp.array2d(dtype=float),
@@ -86,6 +180,7 @@ def servo_rows(
     h: float,
     # scratch
     unloaded: wp.array3d(dtype=float),
+    servo_count: wp.array(dtype=int),
     # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF, and whether the env's solve must run (again)
     row_active: wp.array2d(dtype=int),
     row_reference_velocity: wp.array2d(dtype=float),
@@ -107,49 +202,46 @@ def servo_rows(
     a leaf-first elimination of it (pivots: each DOF's inertia with its subtree free), a servo whose DOF
     keeps less than its armature (the least it has at θ = 0) stays in G; if a DOF still falls below, the
     servos out of G in its subtree go back and the elimination starts again."""
-    dofs = servo_gain.shape[1]
-    band = wp.where(refine == 2, 1.0, SERVO_BAND)
-    added = int(0)  # rows new to this substep's solves (all of them in the first pass)
-    for i in range(dofs):
-        r = dofs + i
-        if refine == 0 or row_active[env, r] == 0:
-            gain = servo_gain[env, i]
-            torque = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
-            limit = dof_torque_limit[i]
-            if gain > 0.0 and wp.abs(torque) > band * limit:
-                if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
-                    row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
-                row_active[env, r] = 1
-                row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
-                row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
-                added += 1
-            else:
-                row_active[env, r] = 0
-                row_impulse[env, r] = 0.0
-    rows_changed[env] = wp.where(refine < 2 or added > 0, 1, 0)
-    # The second pass rebuilds the Delassus matrix only if it or joint_limit_rows (run before it when
-    # after_limit_rows) added rows; without, it sweeps the first's matrix again.
-    earlier = refine == 1 and after_limit_rows != 0 and rows_added[env] != 0
-    rows_added[env] = wp.where(refine == 0 or added > 0 or earlier, 1, 0)
-    if added == 0:
-        return  # the rows kept were checked when they came
-    for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
-        failed = symmetric_unloaded_factor(env, dofs, servo_gain, dof_armature, dof_parent, H, D, inertia_diagonal, coriolis_step, h,
-                                           unloaded, row_active, row_impulse)
-        if failed < 0:
-            return
-        returned = int(0)  # the servos out of G below the failing DOF go back
-        for i in range(dofs):
-            if row_active[env, dofs + i] != 0:
-                j = 6 + i
-                while j >= 0 and j != failed:
-                    j = dof_parent[j]
-                if j == failed:
-                    row_active[env, dofs + i] = 0
-                    row_impulse[env, dofs + i] = 0.0
-                    returned += 1
-        if returned == 0:
-            return  # G's own: no servo out of G to blame
+    servo_rows_lanes(env, 0, 1, qd, velocity, refine, after_limit_rows, servo_torque, servo_gain, dof_torque_limit,
+                     dof_armature, dof_parent, dof_path, dof_depth, H, D, inertia_diagonal, coriolis_step, h, unloaded,
+                     servo_count, row_active, row_reference_velocity, row_impedance, row_impulse, rows_changed, rows_added)
+
+
+@per_block
+def servo_rows_block(
+    env: int,
+    lane: int,
+    lanes: int,
+    qd: wp.array2d(dtype=float),
+    velocity: wp.array2d(dtype=float),
+    refine: int,
+    after_limit_rows: int,
+    servo_torque: wp.array2d(dtype=float),
+    servo_gain: wp.array2d(dtype=float),
+    dof_torque_limit: wp.array(dtype=float),
+    dof_armature: wp.array(dtype=float),
+    dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
+    H: wp.array3d(dtype=float),
+    D: wp.array3d(dtype=float),
+    inertia_diagonal: wp.array2d(dtype=float),
+    coriolis_step: float,
+    h: float,
+    unloaded: wp.array3d(dtype=float),
+    servo_count: wp.array(dtype=int),
+    row_active: wp.array2d(dtype=int),
+    row_reference_velocity: wp.array2d(dtype=float),
+    row_impedance: wp.array2d(dtype=float),
+    row_impulse: wp.array2d(dtype=float),
+    rows_changed: wp.array(dtype=int),
+    rows_added: wp.array(dtype=int),
+):
+    """servo_rows with a block of threads per env (wp.launch_tiled, block_dim lanes), the same bits: its check of
+    G' (Σ depth² read-modify-writes for one thread) spread over the lanes."""
+    servo_rows_lanes(env, lane, lanes, qd, velocity, refine, after_limit_rows, servo_torque, servo_gain, dof_torque_limit,
+                     dof_armature, dof_parent, dof_path, dof_depth, H, D, inertia_diagonal, coriolis_step, h, unloaded,
+                     servo_count, row_active, row_reference_velocity, row_impedance, row_impulse, rows_changed, rows_added)
 
 
 @wp.func

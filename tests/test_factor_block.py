@@ -64,3 +64,48 @@ def test_dof_paths_list_each_dofs_ancestors_parent_first():
             chain.append(j)
             j = parent[j]
         assert depth[k] == len(chain) and list(path[k, :depth[k]]) == chain and np.all(path[k, depth[k]:] == -1)
+
+
+def servo_rows(model, inputs, rows, block_dim):
+    """servo_limits.servo_rows (block_dim None) or servo_rows_block on copies of `inputs` and `rows`: the rows'
+    state after the first pass and the count of servos it left out of G."""
+    from warp_regail.kernels import servo_limits
+
+    copy = lambda values: [wp.clone(v) if isinstance(v, wp.array) else v for v in values]
+    inputs, rows = copy(inputs), copy(rows)
+    if block_dim is None:
+        wp.launch(servo_limits.servo_rows, dim=inputs[0].shape[0], inputs=inputs + rows, device="cpu")
+    else:
+        with cpu_block_lanes(block_dim):
+            wp.launch_tiled(servo_limits.servo_rows_block, dim=inputs[0].shape[0], inputs=inputs + rows, device="cpu",
+                            block_dim=block_dim)
+    return [r.numpy() for r in rows]
+
+
+def test_block_servo_rows_are_the_thread_ones_bit_for_bit_also_where_servos_return_to_g():
+    """Random drives past the servo band and a Coriolis derivative large enough to take some DOFs below their
+    armature once their servos are out of G: the first pass's rows, warm starts and flags are the same bits with 1,
+    5 and 32 lanes as with a thread per env, and in some envs servos went back to G while others kept them all."""
+    character = load_character("humanoid")
+    envs, rng = 6, np.random.default_rng(3)
+    model, structure, G, _, qd = tree_problem(character, envs, rng)
+    nv, dofs = character.nv, character.num_dofs
+    mass = np.einsum("eij,ekj->eik", G, G) / nv * structure + np.eye(nv)  # symmetric, dominant, on the tree's entries
+    coriolis = np.where(structure, rng.normal(size=(envs, nv, nv)), 0.0) * np.linspace(0.0, 400.0, envs)[:, None, None]
+    limit = model.dof_torque_limit.numpy()
+    torque = rng.choice([-2.0, 2.0], (envs, dofs)) * limit  # past the band: every servo gets a row
+    array = lambda values, dtype=float: wp.array(np.asarray(values, np.float32 if dtype is float else np.int32), dtype=dtype,
+                                                 device="cpu")
+    inputs = [array(qd), array(qd), 0, 1, array(torque), array(rng.uniform(10.0, 60.0, (envs, dofs))), model.dof_torque_limit,
+              model.dof_armature, model.dof_parent, model.dof_path, model.dof_depth, array(mass), array(coriolis),
+              array(np.full((envs, nv), 0.01)), 0.5 * H, H, wp.zeros((envs, nv, nv), dtype=float, device="cpu"),
+              wp.zeros(envs, dtype=int, device="cpu")]
+    rows = [wp.zeros((envs, 2 * dofs), dtype=int, device="cpu")] + [wp.zeros((envs, 2 * dofs), dtype=float, device="cpu")
+                                                                      for _ in range(3)]
+    rows += [wp.zeros(envs, dtype=int, device="cpu"), wp.zeros(envs, dtype=int, device="cpu")]
+    expected = servo_rows(model, inputs, rows, None)
+    for block_dim in (1, 5, 32):
+        for got, want in zip(servo_rows(model, inputs, rows, block_dim), expected):
+            assert np.array_equal(got, want)
+    kept = expected[0][:, dofs:].sum(axis=1)
+    assert kept[0] == dofs and kept.min() < dofs  # without a Coriolis term all stay out of G; with a large one some go back

@@ -74,13 +74,22 @@ def launch_pgs(sim, inputs, outputs) -> Stage:
                          constraints.PGS_LANES, inputs, outputs, fused=constraints.projected_gauss_seidel)
 
 
-def launch_factor(sim, inputs, outputs) -> Stage:
-    """The LU of G and the free velocity: one thread per env, or with the block PGS ("block", CUDA's default) a
-    block of constraints.PGS_LANES threads per env sharing the elimination (the same bits)."""
+def launch_eliminating(sim, thread_kernel, block_kernel, inputs, outputs) -> Stage:
+    """A stage that eliminates a tree factor: one thread per env, or with the block PGS ("block", CUDA's default)
+    a block of constraints.PGS_LANES threads per env sharing each DOF's elimination (the same bits)."""
     if sim.pgs == "thread":
-        return launch(sim, dynamics.implicit_factor_solve, sim.num_envs, inputs, outputs)
-    return launch_blocks(sim, dynamics.implicit_factor_solve_block, sim.num_envs, constraints.PGS_LANES, inputs, outputs,
-                         fused=dynamics.implicit_factor_solve)
+        return launch(sim, thread_kernel, sim.num_envs, inputs, outputs)
+    return launch_blocks(sim, block_kernel, sim.num_envs, constraints.PGS_LANES, inputs, outputs, fused=thread_kernel)
+
+
+def launch_factor(sim, inputs, outputs) -> Stage:
+    """G's LU and the free velocity (dynamics.implicit_factor_solve)."""
+    return launch_eliminating(sim, dynamics.implicit_factor_solve, dynamics.implicit_factor_solve_block, inputs, outputs)
+
+
+def launch_servo_rows(sim, inputs, outputs) -> Stage:
+    """The servo rows and their check of G' (servo_limits.servo_rows)."""
+    return launch_eliminating(sim, servo_limits.servo_rows, servo_limits.servo_rows_block, inputs, outputs)
 
 
 def record_kinematics(sim) -> list:
@@ -195,10 +204,10 @@ def record_solve(sim) -> list:
                                    [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
                                    sim.row_impulse, sim.rows_added]))
         if servos:
-            launches.append(launch(sim, servo_limits.servo_rows, n,
-                                   [s.qd, predicted, refine, int(limits), sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
-                                   m.dof_armature, m.dof_parent, s.mass_matrix, s.bias_velocity_derivative,
-                                   sim.inertia_diagonal, sim.implicit_coriolis * h, h, sim.servo_unloaded],
+            launches.append(launch_servo_rows(sim, [s.qd, predicted, refine, int(limits), sim.servo_torque, sim.servo_gain,
+                                   m.dof_torque_limit, m.dof_armature, m.dof_parent, m.dof_path, m.dof_depth, s.mass_matrix,
+                                   s.bias_velocity_derivative, sim.inertia_diagonal, sim.implicit_coriolis * h, h,
+                                   sim.servo_unloaded, sim.servo_count],
                                    [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
                                    sim.rows_changed, sim.rows_added]))
         launches += [

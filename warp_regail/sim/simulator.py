@@ -251,6 +251,7 @@ class Simulator(Oracle):
         self.servo_columns = zeros((n, rows * dofs))  # A_:S before condensation
         self.servo_solve = lanes((n, constraints.ROW_LANES * dofs))  # a column of K⁻¹ [A_S: b_S] per lane
         self.servo_unloaded = zeros((n, nv, nv))  # the symmetric part of G without the servos of the rows, eliminated
+        self.servo_count = zeros(n, int)  # servo_rows' rows added, or servos returned to G, from its first lane to the rest
         self.rows_changed = wp.ones(n, dtype=int, device=self.device)  # the envs whose solve runs (servo_rows' last pass)
         self.rows_added = wp.ones(n, dtype=int, device=self.device)  # ... and whose rows are gathered and A built anew
         self.target_momentum = zeros(n, wp.spatial_vector)
