@@ -209,6 +209,8 @@ def constraint_response(
     lane: int,
     lanes: int,
     dof_parent: wp.array(dtype=int),
+    dof_path: wp.array2d(dtype=int),
+    dof_depth: wp.array(dtype=int),
     factor: wp.array3d(dtype=float),
     limit_side: wp.array2d(dtype=int),
     row_jacobian: wp.array3d(dtype=float),
@@ -244,7 +246,7 @@ def constraint_response(
         row_bias[env, c] = row_times(env, r, num_dof_rows, limit_side, row_jacobian, free_velocity, 0) - row_reference_velocity[env, r]
         add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, right_response, c)
         add_row(env, r, 1.0, num_dof_rows, limit_side, row_jacobian, left_response, c)
-        upper_solve(factor[env], dof_parent, right_response[env], c)
+        upper_solve(factor[env], dof_path, dof_depth, right_response[env], c, 0, 1)  # one lane per row here
         lower_transpose_solve(factor[env], dof_parent, left_response[env], c)
         for i in range(nv, right_response.shape[1]):
             cube = (i - nv) // 6

@@ -395,7 +395,7 @@ def lu_factor(a: wp.array2d(dtype=float), dof_path: wp.array2d(dtype=int), dof_d
               lanes: int):
     """In-place LU without pivoting and without fill-in of a matrix with the tree's sparsity (entries only
     between a DOF and its ancestors, as in H and ∂C/∂qd), eliminating leaves first like MuJoCo's
-    mj_factorM: a = U L with U unit upper (multipliers above the diagonal) and L lower. Eliminating DOF k
+    mj_factorM: a = U L (solved by upper_solve, then lower_solve) with U unit upper (multipliers above the diagonal) and L lower. Eliminating DOF k
     updates the pairs of its ancestors (model.dof_path), which `lanes` lanes of a block share (a barrier
     after each k; one lane: no barrier); the multipliers are written last, each computed as every update used it."""
     nv = a.shape[0]
@@ -417,16 +417,19 @@ def lu_factor(a: wp.array2d(dtype=float), dof_path: wp.array2d(dtype=int), dof_d
 
 
 @wp.func
-def upper_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
-    """x[:, column] ← U⁻¹ x[:, column], lu_solve's first half. A row's Jacobian is zero off the paths from its
-    links to the root and this half keeps it so: DOFs where x is zero are skipped, leaving a path's work."""
+def upper_solve(lu: wp.array2d(dtype=float), dof_path: wp.array2d(dtype=int), dof_depth: wp.array(dtype=int),
+                x: wp.array2d(dtype=float), column: int, lane: int, lanes: int):
+    """x[:, column] ← U⁻¹ x[:, column], the first half of a solve with lu_factor's factor. A row's Jacobian is zero
+    off the paths from its links to the root and this half keeps it so: DOFs where x is zero are skipped, leaving
+    a path's work. `lanes` lanes of a block share each DOF's ancestors (a barrier after each; one lane: none)."""
     for k in range(lu.shape[0] - 1, -1, -1):
         value = x[k, column]
         if value != 0.0:
-            i = dof_parent[k]
-            while i >= 0:
+            for m in range(lane, dof_depth[k], lanes):
+                i = dof_path[k, m]
                 x[i, column] = x[i, column] - lu[i, k] * value
-                i = dof_parent[i]
+        if lanes > 1:
+            block_barrier()
 
 
 @wp.func
@@ -447,7 +450,7 @@ def lower_transpose_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtyp
 
 @wp.func
 def lower_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
-    """x[:, column] ← L⁻¹ x[:, column], lu_solve's second half."""
+    """x[:, column] ← L⁻¹ x[:, column], the second half (after upper_solve)."""
     for k in range(lu.shape[0]):
         value = x[k, column]
         j = dof_parent[k]
@@ -455,13 +458,6 @@ def lower_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x:
             value -= lu[k, j] * x[j, column]
             j = dof_parent[j]
         x[k, column] = value / lu[k, k]
-
-
-@wp.func
-def lu_solve(lu: wp.array2d(dtype=float), dof_parent: wp.array(dtype=int), x: wp.array2d(dtype=float), column: int):
-    """Solve (U L) y = x[:, column] in place with the factor of lu_factor."""
-    upper_solve(lu, dof_parent, x, column)
-    lower_solve(lu, dof_parent, x, column)
 
 
 @per_element
@@ -494,11 +490,12 @@ def implicit_matrix(
 def factor_solve(env: int, lane: int, lanes: int, dof_parent: wp.array(dtype=int), dof_path: wp.array2d(dtype=int),
                  dof_depth: wp.array(dtype=int), qd: wp.array2d(dtype=float), h: float, factor: wp.array3d(dtype=float),
                  free_velocity: wp.array3d(dtype=float)):
-    """The velocity after the step without constraints, qd + h G⁻¹ rhs: G factored by `lanes` lanes, solved by the
-    first (its two triangular passes visit one DOF after another)."""
+    """The velocity after the step without constraints, qd + h G⁻¹ rhs: G factored and U⁻¹ applied by `lanes` lanes,
+    L⁻¹ by the first (each DOF's sum over its ancestors)."""
     lu_factor(factor[env], dof_path, dof_depth, lane, lanes)
+    upper_solve(factor[env], dof_path, dof_depth, free_velocity[env], 0, lane, lanes)
     if lane == 0:
-        lu_solve(factor[env], dof_parent, free_velocity[env], 0)
+        lower_solve(factor[env], dof_parent, free_velocity[env], 0)
         for i in range(factor.shape[1]):
             free_velocity[env, i, 0] = qd[env, i] + h * free_velocity[env, i, 0]
 

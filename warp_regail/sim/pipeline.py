@@ -213,7 +213,7 @@ def record_solve(sim) -> list:
         launches += [
             launch(sim, constraints.gather_rows, n, [sim.row_active, sim.rows_added], [sim.row_index, sim.row_count]),
             launch(sim, constraints.constraint_response, (n, constraints.ROW_LANES),
-                   [m.dof_parent, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
+                   [m.dof_parent, m.dof_path, m.dof_depth, sim.factor, sim.limit_side, sim.row_jacobian, sim.projectile_mass,
                    sim.projectile_size, sim.num_dof_rows, sim.rows_added, sim.row_index, sim.row_count,
                    sim._free_velocity_column, sim.row_reference_velocity],
                    [sim.row_bias, sim.right_response, sim.left_response, sim.left_support, sim.left_count, sim.right_extent]),
