@@ -13,7 +13,8 @@
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower (with PROFILE=1 and PGS
 # auto, the fastest of the timed PGS kernels and memory orders); ENV_MINOR (default false) its env.env_minor; OVERRIDES (default
 # none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15" or "env.lanes=8" (the fused step); CONFIG (default
-# train.py's) the new run's config file, e.g. one with stages.
+# train.py's) the new run's config file, e.g. one with stages. EVAL=N then evaluates the run on N envs (train.py eval, into
+# logs.tar.gz's eval.txt).
 set -uo pipefail
 run=gpu_runs/walk
 staged=/tmp/checkpoint-parts  # what an earlier call of this machine carried of the run: the machine keeps /tmp while warm
@@ -35,7 +36,7 @@ export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 source bench/gpu_cache.sh  # with carry .cache-cuda (bench/cuda_cache.py --train): the env's kernels compiled ahead
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv,noheader 2>/dev/null
 
-rm -f /tmp/profile.txt && touch /tmp/profile.txt
+rm -f /tmp/profile.txt /tmp/eval.txt && touch /tmp/profile.txt
 if [ "$profile" = 1 ]; then
   rm -f /tmp/pgs.txt
   for variant in "--pgs block" "--pgs block --env-minor" "--pgs thread"; do  # the first also compiles the kernels
@@ -70,9 +71,13 @@ else
 fi
 timeout -s INT "$seconds" python3 train.py train --device "$device" "${start[@]}" --no-usd > /tmp/train.log 2>&1
 cp "$run"/checkpoint*.pt "$run/config.yaml" "$out/walk/"
+if [ -n "${EVAL:-}" ]; then  # EVAL=N: the policy as trained so far, N envs of 10-s episodes (eval's Fig. 8 measure)
+  timeout 240 python3 train.py eval --run-dir "$run" --envs "$EVAL" --device "$device" --json 2>&1 | tail -n 40 > /tmp/eval.txt
+  cat /tmp/eval.txt
+fi
 # one archive of the logs: the checkpoint's parts and config take 7 of the 8 files a call returns
-cp "$run/metrics.jsonl" /tmp/train.log /tmp/profile.txt "$out/" 2>/dev/null
-tar czf "$out/logs.tar.gz" -C "$out" --remove-files $(cd "$out" && ls metrics.jsonl train.log profile.txt 2>/dev/null)
+cp "$run/metrics.jsonl" /tmp/train.log /tmp/profile.txt /tmp/eval.txt "$out/" 2>/dev/null
+tar czf "$out/logs.tar.gz" -C "$out" --remove-files $(cd "$out" && ls metrics.jsonl train.log profile.txt eval.txt 2>/dev/null)
 ls -la "$out/walk"
 tail -n 3 /tmp/train.log
 python3 - "$run/metrics.jsonl" <<'PY'
