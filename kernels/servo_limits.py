@@ -309,7 +309,7 @@ def servo_condensation(
     rows_added: wp.array(dtype=int),
     schur: wp.array2d(dtype=float),
     servo_columns: wp.array2d(dtype=float),
-    # scratch: each lane's K⁻¹ column, entry j at j·lanes + lane
+    # scratch: each lane's K⁻¹ column, entry j at j·min(lanes, ROW_LANES) + lane
     solve: wp.array2d(dtype=float),
     # in/out: the gathered rows in the metric of G on entry, of G' (the servos of the rows out of G) on exit
     row_bias: wp.array2d(dtype=float),
@@ -322,25 +322,26 @@ def servo_condensation(
     n = row_count[env]
     block = servo_block(env, row_index, row_count, servo_gain.shape[1], num_dof_rows)
     first, s = block[0], block[1]
-    if s == 0:
+    used = wp.min(lanes, ROW_LANES)  # the scratch holds ROW_LANES columns: lanes past them (a fused step's) idle here
+    if s == 0 or lane >= used:
         return
-    for c in range(lane, n + 1, lanes):
+    for c in range(lane, n + 1, used):
         for j in range(s):
             if c < n:
-                solve[env, j * lanes + lane] = delassus[env, (first + j) * n + c]
+                solve[env, j * used + lane] = delassus[env, (first + j) * n + c]
             else:
-                solve[env, j * lanes + lane] = row_bias[env, first + j]
+                solve[env, j * used + lane] = row_bias[env, first + j]
         for j in range(s):
             for k in range(j):
-                solve[env, j * lanes + lane] = solve[env, j * lanes + lane] - schur[env, j * s + k] * solve[env, k * lanes + lane]
+                solve[env, j * used + lane] = solve[env, j * used + lane] - schur[env, j * s + k] * solve[env, k * used + lane]
         for j in range(s - 1, -1, -1):
             for k in range(j + 1, s):
-                solve[env, j * lanes + lane] = solve[env, j * lanes + lane] - schur[env, j * s + k] * solve[env, k * lanes + lane]
-            solve[env, j * lanes + lane] = solve[env, j * lanes + lane] / schur[env, j * s + j]
+                solve[env, j * used + lane] = solve[env, j * used + lane] - schur[env, j * s + k] * solve[env, k * used + lane]
+            solve[env, j * used + lane] = solve[env, j * used + lane] / schur[env, j * s + j]
         for a in range(n):
             update = float(0.0)
             for j in range(s):
-                update += servo_columns[env, a * s + j] * solve[env, j * lanes + lane]
+                update += servo_columns[env, a * s + j] * solve[env, j * used + lane]
             if c < n:
                 delassus[env, a * n + c] = delassus[env, a * n + c] + update
             else:

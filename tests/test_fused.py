@@ -42,7 +42,8 @@ def step_results(sim, steps):
 
 
 @pytest.mark.parametrize("name, env_minor, lanes, pgs", [("humanoid", False, None, "thread"), ("quadruped", True, None, "thread"),
-                                                         ("humanoid", False, 4, "thread"), ("quadruped", False, 32, "block")])
+                                                         ("humanoid", False, 4, "thread"), ("quadruped", False, 32, "block"),
+                                                         ("humanoid", False, 64, "thread")])
 def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes, pgs):
     """From random states with contacts, joint limits and a cube: on the CPU five control steps of the fused kernel
     (its 3 envs split over 2 threads, without lanes) are the same bits as the pipeline's launches; on CUDA, where the compiler
@@ -51,7 +52,7 @@ def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes
     lanes of the fused kernel run as Warp's CPU fibers (a stage that read another lane's output before the
     barrier would read stale values): 4 lanes, 8 envs to a block, of which 5 have no env (they only meet the
     barriers); 32 lanes, a block per env, with the block PGS, whose lanes sum the residuals in another order:
-    within 1e-4 also on the CPU."""
+    within 1e-4 also on the CPU; 64, more lanes than the solve's stages spread over (constraints.ROW_LANES)."""
     character = load_character(name)
     cuda = wp.get_device(device).is_cuda
     # Warp's CPU blocks share one arena (Simulator refuses threads with lanes); contacts amplify the block
