@@ -104,55 +104,65 @@ def servo_rows_lanes(
     rows_changed: wp.array(dtype=int),
     rows_added: wp.array(dtype=int),
 ):
-    """servo_rows by `lanes` lanes of a block: the first decides the rows and returns servos to G, every lane
-    shares the checks' elimination; the counts pass between them through servo_count."""
+    """servo_rows by `lanes` lanes of a block: the DOFs' rows and the servos returned to G spread over the lanes (each
+    DOF its own entries), and the checks' elimination shared; the counts summed in servo_count between barriers."""
     dofs = servo_gain.shape[1]
     if lane == 0:
-        band = wp.where(refine == 2, 1.0, SERVO_BAND)
-        added = int(0)  # rows new to this substep's solves (all of them in the first pass)
-        for i in range(dofs):
-            r = dofs + i
-            if refine == 0 or row_active[env, r] == 0:
-                gain = servo_gain[env, i]
-                torque = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
-                limit = dof_torque_limit[i]
-                if gain > 0.0 and wp.abs(torque) > band * limit:
-                    if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
-                        row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
-                    row_active[env, r] = 1
-                    row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
-                    row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
-                    added += 1
-                else:
-                    row_active[env, r] = 0
-                    row_impulse[env, r] = 0.0
-        rows_changed[env] = wp.where(refine < 2 or added > 0, 1, 0)
+        servo_count[env] = 0
+    if lanes > 1:
+        block_barrier()
+    band = wp.where(refine == 2, 1.0, SERVO_BAND)
+    added = int(0)  # rows new to this substep's solves (all of them in the first pass)
+    for i in range(lane, dofs, lanes):
+        r = dofs + i
+        if refine == 0 or row_active[env, r] == 0:
+            gain = servo_gain[env, i]
+            torque = total_servo_torque(env, i, qd, velocity, servo_torque, servo_gain)
+            limit = dof_torque_limit[i]
+            if gain > 0.0 and wp.abs(torque) > band * limit:
+                if row_active[env, r] == 0:  # a row kept from the last substep keeps its impulse as the warm start
+                    row_impulse[env, r] = h * wp.clamp(torque, -limit, limit)
+                row_active[env, r] = 1
+                row_reference_velocity[env, r] = qd[env, 6 + i] + servo_torque[env, i] / gain
+                row_impedance[env, r] = 1.0  # its regulariser is the servo's compliance (projected_gauss_seidel)
+                added += 1
+            else:
+                row_active[env, r] = 0
+                row_impulse[env, r] = 0.0
+    if added > 0:
+        wp.atomic_add(servo_count, env, added)
+    if lanes > 1:
+        block_barrier()
+    total = servo_count[env]
+    if lane == 0:
+        rows_changed[env] = wp.where(refine < 2 or total > 0, 1, 0)
         # The second pass rebuilds the Delassus matrix only if it or joint_limit_rows (run before it when
         # after_limit_rows) added rows; without, it sweeps the first's matrix again.
         earlier = refine == 1 and after_limit_rows != 0 and rows_added[env] != 0
-        rows_added[env] = wp.where(refine == 0 or added > 0 or earlier, 1, 0)
-        servo_count[env] = added
-    if lanes > 1:
-        block_barrier()
-    if servo_count[env] == 0:
+        rows_added[env] = wp.where(refine == 0 or total > 0 or earlier, 1, 0)
+    if total == 0:
         return  # the rows kept were checked when they came
     for attempt in range(dofs + 1):  # each failed attempt returns at least one servo to G
         failed = symmetric_unloaded_factor(env, lane, lanes, dofs, servo_gain, dof_armature, dof_path, dof_depth, H, D,
                                            inertia_diagonal, coriolis_step, h, unloaded, row_active, row_impulse)
         if failed < 0:
             return
-        if lane == 0:
-            returned = int(0)  # the servos out of G below the failing DOF go back
-            for i in range(dofs):
-                if row_active[env, dofs + i] != 0:
-                    j = 6 + i
-                    while j >= 0 and j != failed:
-                        j = dof_parent[j]
-                    if j == failed:
-                        row_active[env, dofs + i] = 0
-                        row_impulse[env, dofs + i] = 0.0
-                        returned += 1
-            servo_count[env] = returned
+        if lane == 0:  # every lane read the last count before the elimination's first barrier
+            servo_count[env] = 0
+        if lanes > 1:
+            block_barrier()
+        returned = int(0)  # the servos out of G below the failing DOF go back
+        for i in range(lane, dofs, lanes):
+            if row_active[env, dofs + i] != 0:
+                j = 6 + i
+                while j >= 0 and j != failed:
+                    j = dof_parent[j]
+                if j == failed:
+                    row_active[env, dofs + i] = 0
+                    row_impulse[env, dofs + i] = 0.0
+                    returned += 1
+        if returned > 0:
+            wp.atomic_add(servo_count, env, returned)
         if lanes > 1:
             block_barrier()
         if servo_count[env] == 0:
