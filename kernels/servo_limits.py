@@ -8,8 +8,8 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
-from .dynamics import total_servo_torque
 from .constraints import ROW_LANES
+from .dynamics import total_servo_torque
 from .threads import block_barrier, per_block, per_env, per_lane
 
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
