@@ -9,8 +9,8 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
-from .dynamics import dof_motion
 from .constraints import ROW_LANES
+from .dynamics import dof_motion
 from .threads import per_env, per_lane
 
 
