@@ -23,7 +23,7 @@ import warp as wp
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .spatial import force_cross, hinge_motion, inertia_times, motion_cross
-from .threads import block_barrier, per_block, per_element, per_env
+from .threads import block_barrier, per_element, per_env, per_env_and_block
 
 
 @wp.func
@@ -486,23 +486,11 @@ def implicit_matrix(
     free_velocity[env, i, 0] = rhs[env, i]
 
 
-@wp.func
-def factor_solve(env: int, lane: int, lanes: int, dof_parent: wp.array(dtype=int), dof_path: wp.array2d(dtype=int),
-                 dof_depth: wp.array(dtype=int), qd: wp.array2d(dtype=float), h: float, factor: wp.array3d(dtype=float),
-                 free_velocity: wp.array3d(dtype=float)):
-    """The velocity after the step without constraints, qd + h G⁻¹ rhs: G factored and U⁻¹ applied by `lanes` lanes,
-    L⁻¹ by the first (each DOF's sum over its ancestors)."""
-    lu_factor(factor[env], dof_path, dof_depth, lane, lanes)
-    upper_solve(factor[env], dof_path, dof_depth, free_velocity[env], 0, lane, lanes)
-    if lane == 0:
-        lower_solve(factor[env], dof_parent, free_velocity[env], 0)
-        for i in range(factor.shape[1]):
-            free_velocity[env, i, 0] = qd[env, i] + h * free_velocity[env, i, 0]
-
-
-@per_env
+@per_env_and_block
 def implicit_factor_solve(
     env: int,
+    lane: int,
+    lanes: int,
     dof_parent: wp.array(dtype=int),
     dof_path: wp.array2d(dtype=int),
     dof_depth: wp.array(dtype=int),
@@ -512,24 +500,14 @@ def implicit_factor_solve(
     factor: wp.array3d(dtype=float),
     free_velocity: wp.array3d(dtype=float),
 ):
-    """The velocity after the step without constraints, qd + h G⁻¹ rhs, a thread per env."""
-    factor_solve(env, 0, 1, dof_parent, dof_path, dof_depth, qd, h, factor, free_velocity)
-
-
-@per_block
-def implicit_factor_solve_block(
-    env: int,
-    lane: int,
-    lanes: int,
-    dof_parent: wp.array(dtype=int),
-    dof_path: wp.array2d(dtype=int),
-    dof_depth: wp.array(dtype=int),
-    qd: wp.array2d(dtype=float),
-    h: float,
-    factor: wp.array3d(dtype=float),
-    free_velocity: wp.array3d(dtype=float),
-):
-    """implicit_factor_solve with a block of threads per env (wp.launch_tiled, block_dim lanes), the same bits: the
-    elimination's ancestor pairs spread over the lanes. A one-thread chain of Σ depth² read-modify-writes (5588 for
-    the humanoid) is what the per-env factor waited on at 4096 envs on an H200 (14 % of a substep)."""
-    factor_solve(env, lane, lanes, dof_parent, dof_path, dof_depth, qd, h, factor, free_velocity)
+    """The velocity after the step without constraints, qd + h G⁻¹ rhs: G factored and U⁻¹ applied by `lanes` lanes,
+    L⁻¹ by the first (each DOF's sum over its ancestors). With a block of lanes per env (implicit_factor_solve.block)
+    the elimination's ancestor pairs spread over them, the same bits: a one-thread chain of Σ depth²
+    read-modify-writes (5588 for the humanoid) is what the per-env factor waited on at 4096 envs on an H200 (14 % of
+    a substep)."""
+    lu_factor(factor[env], dof_path, dof_depth, lane, lanes)
+    upper_solve(factor[env], dof_path, dof_depth, free_velocity[env], 0, lane, lanes)
+    if lane == 0:
+        lower_solve(factor[env], dof_parent, free_velocity[env], 0)
+        for i in range(factor.shape[1]):
+            free_velocity[env, i, 0] = qd[env, i] + h * free_velocity[env, i, 0]

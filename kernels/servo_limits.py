@@ -10,7 +10,7 @@ wp.set_module_options({"enable_backward": False})  # forward simulation only: no
 
 from .constraints import ROW_LANES
 from .dynamics import total_servo_torque
-from .threads import block_barrier, per_block, per_env, per_lane
+from .threads import block_barrier, per_env, per_env_and_block, per_lane
 
 SERVO_BAND = wp.constant(0.8)  # of the torque limit: servos predicted past it get rows (the solve moves the prediction)
 
@@ -74,8 +74,8 @@ def symmetric_unloaded_factor(
     return -1
 
 
-@wp.func
-def servo_rows_lanes(
+@per_env_and_block
+def servo_rows(
     env: int,
     lane: int,
     lanes: int,
@@ -95,8 +95,10 @@ def servo_rows_lanes(
     inertia_diagonal: wp.array2d(dtype=float),
     coriolis_step: float,
     h: float,
+    # scratch
     unloaded: wp.array3d(dtype=float),
     servo_count: wp.array(dtype=int),
+    # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF, and whether the env's solve must run (again)
     row_active: wp.array2d(dtype=int),
     row_reference_velocity: wp.array2d(dtype=float),
     row_impedance: wp.array2d(dtype=float),
@@ -104,8 +106,23 @@ def servo_rows_lanes(
     rows_changed: wp.array(dtype=int),
     rows_added: wp.array(dtype=int),
 ):
-    """servo_rows by `lanes` lanes of a block: the DOFs' rows and the servos returned to G spread over the lanes (each
-    DOF its own entries), and the checks' elimination shared; the counts summed in servo_count between barriers."""
+    """Rows for the servos whose torque τ − g (v − qd) at `velocity` (the predicted end-of-step one) comes
+    within SERVO_BAND of the limit; as for the limit rows, later passes (refine = 1, 2) keep the rows of
+    the earlier ones. The third pass only adds the servos that the second solve carried past their limits
+    (unloading a servo frees the motion it held, which can load another: 7 servos in a 300-step humanoid
+    stress run, up to 1.14× their limits), and only those envs solve again. A new row starts from the
+    impulse h·clamp(τ − g Δ) of its prediction.
+
+    The solve then has those servos out of G, and G' = G − h Γ_S must stay positive definite in its
+    symmetric part, or the condensed rows are not monotone and PGS diverges. That part is about
+    H + θ h dH/dt: at ~100 rad/s near a gimbal-lock pose it can lose the inertia the servos gave. In
+    a leaf-first elimination of it (pivots: each DOF's inertia with its subtree free), a servo whose DOF
+    keeps less than its armature (the least it has at θ = 0) stays in G; if a DOF still falls below, the
+    servos out of G in its subtree go back and the elimination starts again.
+
+    With a block of lanes per env (servo_rows.block) the DOFs' rows and the servos returned to G spread over the
+    lanes (each DOF its own entries) and the checks' elimination is shared, the counts summed in servo_count
+    between barriers: the same bits as one lane."""
     dofs = servo_gain.shape[1]
     if lane == 0:
         servo_count[env] = 0
@@ -167,91 +184,6 @@ def servo_rows_lanes(
             block_barrier()
         if servo_count[env] == 0:
             return  # G's own: no servo out of G to blame
-
-
-@per_env
-def servo_rows(
-    env: int,
-    qd: wp.array2d(dtype=float),
-    velocity: wp.array2d(dtype=float),
-    refine: int,
-    after_limit_rows: int,
-    servo_torque: wp.array2d(dtype=float),
-    servo_gain: wp.array2d(dtype=float),
-    dof_torque_limit: wp.array(dtype=float),
-    dof_armature: wp.array(dtype=float),
-    dof_parent: wp.array(dtype=int),
-    dof_path: wp.array2d(dtype=int),
-    dof_depth: wp.array(dtype=int),
-    H: wp.array3d(dtype=float),
-    D: wp.array3d(dtype=float),
-    inertia_diagonal: wp.array2d(dtype=float),
-    coriolis_step: float,
-    h: float,
-    # scratch
-    unloaded: wp.array3d(dtype=float),
-    servo_count: wp.array(dtype=int),
-    # outputs: rows num_dofs .. 2 num_dofs − 1, one per DOF, and whether the env's solve must run (again)
-    row_active: wp.array2d(dtype=int),
-    row_reference_velocity: wp.array2d(dtype=float),
-    row_impedance: wp.array2d(dtype=float),
-    row_impulse: wp.array2d(dtype=float),
-    rows_changed: wp.array(dtype=int),
-    rows_added: wp.array(dtype=int),
-):
-    """Rows for the servos whose torque τ − g (v − qd) at `velocity` (the predicted end-of-step one) comes
-    within SERVO_BAND of the limit; as for the limit rows, later passes (refine = 1, 2) keep the rows of
-    the earlier ones. The third pass only adds the servos that the second solve carried past their limits
-    (unloading a servo frees the motion it held, which can load another: 7 servos in a 300-step humanoid
-    stress run, up to 1.14× their limits), and only those envs solve again. A new row starts from the
-    impulse h·clamp(τ − g Δ) of its prediction.
-
-    The solve then has those servos out of G, and G' = G − h Γ_S must stay positive definite in its
-    symmetric part, or the condensed rows are not monotone and PGS diverges. That part is about
-    H + θ h dH/dt: at ~100 rad/s near a gimbal-lock pose it can lose the inertia the servos gave. In
-    a leaf-first elimination of it (pivots: each DOF's inertia with its subtree free), a servo whose DOF
-    keeps less than its armature (the least it has at θ = 0) stays in G; if a DOF still falls below, the
-    servos out of G in its subtree go back and the elimination starts again."""
-    servo_rows_lanes(env, 0, 1, qd, velocity, refine, after_limit_rows, servo_torque, servo_gain, dof_torque_limit,
-                     dof_armature, dof_parent, dof_path, dof_depth, H, D, inertia_diagonal, coriolis_step, h, unloaded,
-                     servo_count, row_active, row_reference_velocity, row_impedance, row_impulse, rows_changed, rows_added)
-
-
-@per_block
-def servo_rows_block(
-    env: int,
-    lane: int,
-    lanes: int,
-    qd: wp.array2d(dtype=float),
-    velocity: wp.array2d(dtype=float),
-    refine: int,
-    after_limit_rows: int,
-    servo_torque: wp.array2d(dtype=float),
-    servo_gain: wp.array2d(dtype=float),
-    dof_torque_limit: wp.array(dtype=float),
-    dof_armature: wp.array(dtype=float),
-    dof_parent: wp.array(dtype=int),
-    dof_path: wp.array2d(dtype=int),
-    dof_depth: wp.array(dtype=int),
-    H: wp.array3d(dtype=float),
-    D: wp.array3d(dtype=float),
-    inertia_diagonal: wp.array2d(dtype=float),
-    coriolis_step: float,
-    h: float,
-    unloaded: wp.array3d(dtype=float),
-    servo_count: wp.array(dtype=int),
-    row_active: wp.array2d(dtype=int),
-    row_reference_velocity: wp.array2d(dtype=float),
-    row_impedance: wp.array2d(dtype=float),
-    row_impulse: wp.array2d(dtype=float),
-    rows_changed: wp.array(dtype=int),
-    rows_added: wp.array(dtype=int),
-):
-    """servo_rows with a block of threads per env (wp.launch_tiled, block_dim lanes), the same bits: its check of
-    G' (Σ depth² read-modify-writes for one thread) spread over the lanes."""
-    servo_rows_lanes(env, lane, lanes, qd, velocity, refine, after_limit_rows, servo_torque, servo_gain, dof_torque_limit,
-                     dof_armature, dof_parent, dof_path, dof_depth, H, D, inertia_diagonal, coriolis_step, h, unloaded,
-                     servo_count, row_active, row_reference_velocity, row_impedance, row_impulse, rows_changed, rows_added)
 
 
 @wp.func

@@ -7,7 +7,8 @@ that calls it. Per element, the kernel is launched over (num_envs, count) for en
 elements on consecutive threads) or (count, num_envs) for env-minor ones (sim/model.per_env_zeros: consecutive
 envs on consecutive threads, the element the same across a warp), so that a warp's load is one run of
 consecutive addresses in either layout; its last argument says which. `per_block` is for a stage whose lanes
-work together (tiles, barriers): a block of threads per env."""
+work together (tiles, barriers): a block of threads per env; `per_env_and_block` makes both kernels of one such
+function, a thread per env and a block per env."""
 
 import inspect
 import linecache
@@ -46,14 +47,14 @@ def generated(source: str, namespace: dict, name: str, module: str):
     return function
 
 
-def _stage(f, threads: str, lanes: int = 1, module=None):
+def _stage(f, threads: str, lanes: int = 1, module=None, name: str | None = None):
     lead, extra, statements = WRAPPERS[threads]
     parameters = list(inspect.signature(f).parameters.values())
     named = [p.name for p in parameters[:len(lead)]]
     if len(named) < len(lead) or any(want not in (None, got) for want, got in zip(lead, named)):
         raise TypeError(f"{f.__qualname__}: a per-{threads} stage's parameters start with {lead}")
     parameters = parameters[len(lead):]
-    name = f.__name__
+    name = name or f.__name__
     f.__qualname__ = f"{name}_body"  # the Warp function's key: the kernel keeps the stage's name
     body = wp.func(f, module=module)
     namespace = {"wp": wp, "body": body, **{f"_t{i}": p.annotation for i, p in enumerate(parameters)}}
@@ -80,6 +81,23 @@ def per_element(f):
 def per_lane(lanes: int):
     """f(env, lane, lanes, ...): a kernel over (num_envs, lanes) threads, lane l taking every lanes-th item."""
     return lambda f: _stage(f, "lane", lanes)
+
+
+def per_env_and_block(f):
+    """f(env, lane, lanes, ...), whose lanes share an env's work and meet at block_barrier where lanes > 1: the
+    per_env kernel named as f, running it as lane 0 of 1, with `.block` the per_block kernel (f's name + "_block")
+    for a block of lanes per env; both take the same arguments."""
+    block = _stage(f, "block", module="unique", name=f"{f.__name__}_block")
+    parameters = list(inspect.signature(f).parameters.values())[3:]
+    namespace = {"wp": wp, "lanes_body": block.body, **{f"_t{i}": p.annotation for i, p in enumerate(parameters)}}
+    signature = ", ".join(["env: int"] + [f"{p.name}: _t{i}" for i, p in enumerate(parameters)])
+    args = ", ".join(p.name for p in parameters)
+    source = f"def {f.__name__}({signature}):\n    lanes_body(env, 0, 1, {args})\n"
+    one_lane = generated(source, namespace, f.__name__, f.__module__)
+    one_lane.__doc__ = f.__doc__
+    kernel = _stage(one_lane, "env")
+    kernel.block = block
+    return kernel
 
 
 def per_block(f):

@@ -1,4 +1,4 @@
-"""The step matrix's LU with a block of lanes per env (implicit_factor_solve_block, the CUDA pipeline's with the block
+"""The step matrix's LU with a block of lanes per env (implicit_factor_solve.block, the CUDA pipeline's with the block
 PGS) against a thread per env and against numpy: the same bits, and qd + h G⁻¹ rhs."""
 
 import numpy as np
@@ -37,7 +37,7 @@ def factor_solve(model, G, rhs, qd, block_dim):
         wp.launch(dynamics.implicit_factor_solve, dim=G.shape[0], inputs=inputs, device="cpu")
     else:
         with cpu_block_lanes(block_dim):
-            wp.launch_tiled(dynamics.implicit_factor_solve_block, dim=G.shape[0], inputs=inputs, device="cpu",
+            wp.launch_tiled(dynamics.implicit_factor_solve.block, dim=G.shape[0], inputs=inputs, device="cpu",
                             block_dim=block_dim)
     return factor.numpy(), velocity.numpy()[..., 0]
 
@@ -67,7 +67,7 @@ def test_dof_paths_list_each_dofs_ancestors_parent_first():
 
 
 def servo_rows(model, inputs, rows, block_dim):
-    """servo_limits.servo_rows (block_dim None) or servo_rows_block on copies of `inputs` and `rows`: the rows'
+    """servo_limits.servo_rows (block_dim None) or its .block on copies of `inputs` and `rows`: the rows'
     state after the first pass and the count of servos it left out of G."""
     from warp_regail.kernels import servo_limits
 
@@ -77,7 +77,7 @@ def servo_rows(model, inputs, rows, block_dim):
         wp.launch(servo_limits.servo_rows, dim=inputs[0].shape[0], inputs=inputs + rows, device="cpu")
     else:
         with cpu_block_lanes(block_dim):
-            wp.launch_tiled(servo_limits.servo_rows_block, dim=inputs[0].shape[0], inputs=inputs + rows, device="cpu",
+            wp.launch_tiled(servo_limits.servo_rows.block, dim=inputs[0].shape[0], inputs=inputs + rows, device="cpu",
                             block_dim=block_dim)
     return [r.numpy() for r in rows]
 

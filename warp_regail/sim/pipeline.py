@@ -74,22 +74,13 @@ def launch_pgs(sim, inputs, outputs) -> Stage:
                          constraints.PGS_LANES, inputs, outputs, fused=constraints.projected_gauss_seidel)
 
 
-def launch_eliminating(sim, thread_kernel, block_kernel, inputs, outputs) -> Stage:
-    """A stage that eliminates a tree factor: one thread per env, or with the block PGS ("block", CUDA's default)
-    a block of constraints.PGS_LANES threads per env sharing each DOF's elimination (the same bits)."""
+def launch_eliminating(sim, kernel, inputs, outputs) -> Stage:
+    """A stage that eliminates a tree factor (threads.per_env_and_block): one thread per env, or with the block PGS
+    ("block", CUDA's default) a block of constraints.PGS_LANES threads per env sharing each DOF's elimination (the
+    same bits)."""
     if sim.pgs == "thread":
-        return launch(sim, thread_kernel, sim.num_envs, inputs, outputs)
-    return launch_blocks(sim, block_kernel, sim.num_envs, constraints.PGS_LANES, inputs, outputs, fused=thread_kernel)
-
-
-def launch_factor(sim, inputs, outputs) -> Stage:
-    """G's LU and the free velocity (dynamics.implicit_factor_solve)."""
-    return launch_eliminating(sim, dynamics.implicit_factor_solve, dynamics.implicit_factor_solve_block, inputs, outputs)
-
-
-def launch_servo_rows(sim, inputs, outputs) -> Stage:
-    """The servo rows and their check of G' (servo_limits.servo_rows)."""
-    return launch_eliminating(sim, servo_limits.servo_rows, servo_limits.servo_rows_block, inputs, outputs)
+        return launch(sim, kernel, sim.num_envs, inputs, outputs)
+    return launch_blocks(sim, kernel.block, sim.num_envs, constraints.PGS_LANES, inputs, outputs, fused=kernel)
 
 
 def record_kinematics(sim) -> list:
@@ -142,7 +133,8 @@ def record_substep(sim) -> list:
         launch_elements(sim, dynamics.implicit_matrix, sim.character.nv,
                [m.dof_parent, s.mass_matrix, sim.inertia_diagonal, s.bias_velocity_derivative, sim.implicit_coriolis * h, sim.rhs],
                [sim.factor, sim._free_velocity_column]),
-        launch_factor(sim, [m.dof_parent, m.dof_path, m.dof_depth, s.qd, h], [sim.factor, sim._free_velocity_column]),
+        launch_eliminating(sim, dynamics.implicit_factor_solve, [m.dof_parent, m.dof_path, m.dof_depth, s.qd, h],
+                           [sim.factor, sim._free_velocity_column]),
     ]
     if sim.num_projectiles:
         launches.append(launch_elements(sim, integrate.projectile_free_velocity, sim.num_projectiles,
@@ -204,8 +196,9 @@ def record_solve(sim) -> list:
                                    [sim.limit_side, sim.row_active, sim.row_reference_velocity, sim.row_impedance,
                                    sim.row_impulse, sim.rows_added]))
         if servos:
-            launches.append(launch_servo_rows(sim, [s.qd, predicted, refine, int(limits), sim.servo_torque, sim.servo_gain,
-                                   m.dof_torque_limit, m.dof_armature, m.dof_parent, m.dof_path, m.dof_depth, s.mass_matrix,
+            launches.append(launch_eliminating(sim, servo_limits.servo_rows,
+                                   [s.qd, predicted, refine, int(limits), sim.servo_torque, sim.servo_gain, m.dof_torque_limit,
+                                   m.dof_armature, m.dof_parent, m.dof_path, m.dof_depth, s.mass_matrix,
                                    s.bias_velocity_derivative, sim.inertia_diagonal, sim.implicit_coriolis * h, h,
                                    sim.servo_unloaded, sim.servo_count],
                                    [sim.row_active, sim.row_reference_velocity, sim.row_impedance, sim.row_impulse,
