@@ -12,7 +12,7 @@
 # DEVICE and ENVS (default cuda, 4096) override the device and the new run's envs, e.g. for a CPU trial;
 # PGS (default auto) the new run's env.pgs, e.g. thread if the block PGS measured slower (with PROFILE=1 and PGS
 # auto, the fastest of the timed PGS kernels and memory orders); ENV_MINOR (default false) its env.env_minor; OVERRIDES (default
-# none) more key=value settings of a new run, e.g. OVERRIDES="networks.action_std=0.15" or "env.lanes=8" (the fused step); CONFIG (default
+# none) more key=value settings of a new run (or of a resumed one from this call on), e.g. OVERRIDES="networks.action_std=0.15" or "env.lanes=8" (the fused step); CONFIG (default
 # train.py's) the new run's config file, e.g. one with stages. EVAL=N then evaluates the run on N envs (train.py eval, into
 # logs.tar.gz's eval.txt).
 set -uo pipefail
@@ -65,7 +65,7 @@ fi
 [ -d "$staged" ] && mkdir -p "$run" && cp -n "$staged"/* "$run/"  # the parts staged by `gpu_segment.sh stage`
 if [ -f "$run/checkpoint.pt" ]; then
   chmod -R u+w "$run"  # files that came back through the device tool are read-only
-  start=(--resume "$run")
+  start=(--resume "$run" "${overrides[@]}")  # OVERRIDES change a resumed run from here on, as a stage would
 else
   start=("${config[@]}" --envs "$envs" --run-dir "$run" "env.pgs=$pgs" "env.env_minor=$env_minor" "${overrides[@]}")
 fi
