@@ -19,3 +19,9 @@ gail:
   minibatch_size: 512               # [inferred] a CPU batch
   steps_per_iteration: 8
   replay_capacity: 50000
+  penalty_points: expert            # [measured] the CPU runs' start (docs/training.md), kept so that they run as they did:
+  grad_penalty: 5.0                 # humanoid_walk.yaml's GPU recipe starts with ML-Agents' penalty, every step trained
+  max_accuracy: 0.9
+task:
+  goals:
+    curriculum_samples: 20000000    # [measured] the CPU runs' widening (humanoid_walk.yaml's GPU run: 40M of 50M)

@@ -25,7 +25,7 @@ task:
   goals:
     speed: [0.5, 1.3]               # [inferred] around the clip's 1.0 m/s first (issue 14): goals it can follow by imitation
     turn_deg: 45.0                  # [inferred] new directions within ±45° of the heading first: turns, not U-turns
-    curriculum_samples: 20000000    # [inferred] then widen linearly over 20M samples (ReGAIL §6 trains 50M) ...
+    curriculum_samples: 40000000    # [measured] then widen linearly over 40M of the 50M samples (ReGAIL §6 trains 50M): the GPU run that walked ...
     final_speed: [0.3, 1.8]         # [inferred] ... to slow and fast walks (standing is not in the walk clip) ...
     final_turn_deg: 180.0           # ReGAIL §5.1: ... and any direction, backward included
     facing_offsets_deg: [0.0]       # ReGAIL §5.2: the walk task faces where it goes; add 90, -90, 180 for facing
@@ -72,7 +72,7 @@ ppo:
   lam: 0.95                         # IGE tau, MimicKit, ML-Agents (§1.1, §1.3, §2.2)
   clip: 0.2                         # IGE e_clip, MimicKit, ML-Agents (§1.1, §1.3, §2.2)
   epochs: 5                         # MimicKit actor 5; IGE/ASE 6 (§1.3, §5.1)
-  num_minibatches: 8                # IGE/ASE: minibatch 16384 of 4096 × 32 samples
+  num_minibatches: 4                # IGE/ASE's minibatch 16384, here of 4096 × 16 samples
   value_clip: false                 # IGE clip_value False (§1.1)
   entropy_coef: 0.0                 # IGE, MimicKit action_entropy_weight 0 (§1.1, §1.3)
   bounds_coef: 10.0                 # IGE bounds_loss_coef, MimicKit action_bound_weight (§1.1, §1.3)
@@ -85,18 +85,18 @@ ppo:
 
 gail:
   learning_rate: 5.0e-5             # IGE's effective discriminator rate, one Adam at 5e-5 (§1.1, §5.1)
-  steps_per_iteration: 16           # about 2 epochs × 8 minibatches (MimicKit 16 × 2)
+  steps_per_iteration: 8            # [measured] 8 × 4096 samples per 65,536 of the agent's (MimicKit 16 × 2 per 131,072)
   minibatch_size: 4096              # IGE amp_minibatch_size (§1.1)
-  grad_penalty: 5.0                 # IGE disc_grad_penalty, MimicKit (§1.1, §1.3); LowGP 0.2 for dynamic clips
-  penalty_points: expert            # IGE/MimicKit: the penalty at expert samples; ML-Agents (§2.2): "interpolated", WGAN-GP between agent and expert (weight 10)
+  grad_penalty: 10.0                # ML-Agents GAIL's WGAN-GP weight 10 (§2.2); IGE/MimicKit 5 at expert points (§1.1, §1.3)
+  penalty_points: interpolated      # ML-Agents (§2.2): WGAN-GP between agent and expert; IGE/MimicKit "expert" left r_D ≈ 0.02 once Δg ≠ 0 (docs/training.md)
   logit_reg: 0.01                   # MimicKit, ASE disc_logit_reg (§1.2, §1.3); IGE 0.05
   weight_decay: 1.0e-4              # IGE disc_weight_decay, MimicKit (§1.1, §1.3)
   replay_capacity: 200000           # ASE amp_replay_buffer_size, MimicKit disc_buffer_size (§1.2, §1.3); IGE 1e6
   replay_samples_per_iteration: 1000  # MimicKit disc_replay_samples (§1.3)
   normalize_with_expert: true       # IGE and MimicKit fit disc-obs stats to agent and demo samples (§1.1, §1.3)
-  max_accuracy: 0.9                 # [inferred] issue 14: 100 % accuracy in 5 iterations left r_D ≈ 0; skip steps above 90 %
+  max_accuracy: 1.0                 # [measured] a step on every minibatch, as AMP and ML-Agents: 0.9 froze it in the first GPU run (0–6 % of steps)
 
 train:
-  rollout_steps: 32                 # ASE horizon_length, MimicKit steps_per_iter (§1.2, §1.3)
+  rollout_steps: 16                 # [measured] twice the policy updates per sample of ASE/MimicKit's 32 (§1.2, §1.3): 763 to 50M, it walks
   max_samples: 50000000             # ReGAIL §6: 50 million steps
   checkpoint_every: 100             # MimicKit logs and saves every 100 iterations (§1.4)

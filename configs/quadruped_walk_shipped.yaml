@@ -5,6 +5,8 @@
 base: quadruped_walk.yaml
 task:
   name: walk_shipped                # train.py train --task walk_shipped --character quadruped finds this file
+  goals:
+    curriculum_samples: 20000000    # [measured] the shipped run's widening (quadruped_walk.yaml's GPU run: 40M of 50M)
 env:
   num_envs: 32                      # [measured] the shipped run's envs (one core)
 train:
@@ -23,6 +25,9 @@ gail:
   minibatch_size: 512               # as humanoid_walk_cpu.yaml: a CPU batch
   steps_per_iteration: 8
   replay_capacity: 50000
+  penalty_points: expert            # [measured] the shipped run's start (its first stage changes it), as humanoid_walk_cpu.yaml
+  grad_penalty: 5.0
+  max_accuracy: 0.9
 stages:
   - samples: 1011712                # [measured] it stands (mean action ratio 0.02): a graded discriminator
     overrides: [gail.penalty_points=interpolated, gail.grad_penalty=10, gail.max_accuracy=1.0]  # ML-Agents GAIL, trained every step
