@@ -36,7 +36,7 @@ def asymmetry(name: str, envs: int, steps: int, seed: int = 0) -> np.ndarray:
             packed, counts = sim.delassus.numpy(), sim.row_count.numpy()
             for env, rows in enumerate(counts):
                 if rows >= 2:
-                    a = packed[env, :rows * rows].reshape(rows, rows).astype(np.float64)
+                    a = packed[env, :rows * rows].reshape(rows, rows).T.astype(np.float64)  # packed by columns
                     ratios.append(np.linalg.norm(a - a.T) / np.linalg.norm(a))
     return np.array(ratios)
 

@@ -37,20 +37,17 @@ normal and two friction rows per collision slot in contact) from contact_rows.py
 active rows, builds A = J G⁻¹ Jᵀ, runs PGS and applies the impulses.
 """
 
-import functools
-
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})  # forward simulation only: no adjoint code to compile
 
 from .dynamics import lower_solve, lower_transpose_solve, upper_solve
-from .threads import per_block, per_env, per_lane
+from .threads import block_barrier, per_env, per_env_and_block, per_lane
 
 LIMIT_MARGIN = wp.constant(0.01)  # rad: rows within this of their limit after the free step join the solve
 PGS_TOLERANCE = wp.constant(1.0e-5)  # relative change of the impulses in a sweep below which PGS stops
 ROW_LANES = wp.constant(32)  # threads per env over its gathered rows (one warp on CUDA); launches are (envs, ROW_LANES)
-PGS_LANES = 32  # threads per env of the block PGS: one warp, so its reductions are shuffles and its barriers cheap
-PGS_TILE_GRANULE = 64  # the block PGS's impulse tile holds the row capacity rounded up to this: few sizes compile
+PGS_LANES = 32  # threads per env of the block PGS: one warp, so its barriers are cheap
 
 
 @per_env
@@ -281,7 +278,8 @@ def delassus_matrix(
     # output
     delassus: wp.array2d(dtype=float),
 ):
-    """A = J G⁻¹ Jᵀ of the gathered rows, packed n × n (A[a, c] at a·n + c): A[a, c] = (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ)
+    """A = J G⁻¹ Jᵀ of the gathered rows, packed n × n by columns (A[a, c] at c·n + a: a column is contiguous, as the
+    PGS's residual updates read it): A[a, c] = (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ)
     over the nonzeros of the former up to the last of the latter (constraint_response; the support is in
     column order, and past U⁻¹ J_cᵀ's extent every term is zero: for rows on two limbs, the later limb's
     DOFs); lanes over the columns c as there."""
@@ -297,7 +295,7 @@ def delassus_matrix(
                 if i >= extent:
                     break
                 value += left_response[env, k, a] * right_response[env, i, c]
-            delassus[env, a * n + c] = value
+            delassus[env, c * n + a] = value
 
 
 @per_lane(ROW_LANES)
@@ -330,7 +328,7 @@ def applied_impulses(
         if r >= dofs and r < num_dof_rows:
             error = row_bias[env, a]
             for c in range(n):
-                error += delassus[env, a * n + c] * row_impulse[env, row_index[env, c]]
+                error += delassus[env, c * n + a] * row_impulse[env, row_index[env, c]]
             impulse += h * servo_gain[env, r - dofs] * error
         applied_impulse[env, a] = impulse
 
@@ -441,15 +439,19 @@ def contact_impulses(a: int, r: int, num_dof_rows: int, impulse: wp.array(dtype=
 
 
 @wp.func
-def add_column(env: int, delassus: wp.array2d(dtype=float), n: int, c: int, change: float, residual: wp.array2d(dtype=float)):
-    """residual += A[:, c] · change: what a change of gathered row c's impulse does to every row's residual."""
-    for a in range(n):
-        residual[env, a] = residual[env, a] + delassus[env, a * n + c] * change
+def add_column(env: int, lane: int, lanes: int, delassus: wp.array2d(dtype=float), n: int, c: int, change: float,
+               residual: wp.array2d(dtype=float)):
+    """residual += A[:, c] · change, lanes over the rows: what a change of gathered row c's impulse does to every
+    row's residual (each entry the same operations in the same order, whichever lane adds them)."""
+    for a in range(lane, n, lanes):
+        residual[env, a] = residual[env, a] + delassus[env, c * n + a] * change
 
 
-@per_env
+@per_env_and_block
 def projected_gauss_seidel(
     env: int,
+    lane: int,
+    lanes: int,
     row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
     row_bias: wp.array2d(dtype=float),
@@ -471,16 +473,22 @@ def projected_gauss_seidel(
     """Gauss–Seidel sweeps over the active rows (gathered by gather_rows, servo rows condensed by
     servo_condensation), each row projected by projected_impulse. The residuals b + A λ are kept up to
     date column by column, so a row whose impulse stays (a slack contact, its friction at a zero bound:
-    most rows of a character lying on the ground) costs no pass over the others."""
+    most rows of a character lying on the ground) costs no pass over the others. With lanes (the block PGS),
+    every lane computes each row's update from the same values, and the column updates spread over the lanes
+    between barriers: the same bits as one thread, in fewer steps."""
     if rows_changed[env] == 0:
         return
     n = row_count[env]
-    for a in range(n):
+    for a in range(lane, n, lanes):
         impulse[env, a] = row_impulse[env, row_index[env, a]]
         residual[env, a] = row_bias[env, a]
+    if lanes > 1:
+        block_barrier()
     for c in range(n):
         if impulse[env, c] != 0.0:
-            add_column(env, delassus, n, c, impulse[env, c], residual)
+            add_column(env, lane, lanes, delassus, n, c, impulse[env, c], residual)
+    if lanes > 1:
+        block_barrier()
     settled = bool(False)
     for iteration in range(iterations):
         last = settled or iteration == iterations - 1
@@ -495,95 +503,29 @@ def projected_gauss_seidel(
             update = projected_impulse(env, r, previous, residual[env, a] + regulariser * previous, diagonal, regulariser,
                                        contact_impulses(a, r, num_dof_rows, impulse[env]), last, num_dof_rows, friction,
                                        servo_gain, dof_torque_limit, h)
-            if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2 and update[1] != impulse[env, a - 1]:
-                add_column(env, delassus, n, a - 1, update[1] - impulse[env, a - 1], residual)
-                impulse[env, a - 1] = update[1]
-            if update[0] != previous:
-                add_column(env, delassus, n, a, update[0] - previous, residual)
-                impulse[env, a] = update[0]
-            change = wp.max(change, wp.abs(impulse[env, a] - previous))
-            size = wp.max(size, wp.abs(impulse[env, a]))
+            first_friction = impulse[env, wp.max(a - 1, 0)]  # what a contact's second friction row rescales onto the disk
+            rescaled = r >= num_dof_rows and (r - num_dof_rows) % 3 == 2 and update[1] != first_friction
+            value = wp.where(update[0] != previous, update[0], previous)
+            if rescaled or value != previous:
+                first_change = update[1] - first_friction
+                if lanes > 1:  # every lane has read what this row's update needs before any lane writes
+                    block_barrier()
+                if rescaled:
+                    add_column(env, lane, lanes, delassus, n, a - 1, first_change, residual)
+                if value != previous:
+                    add_column(env, lane, lanes, delassus, n, a, value - previous, residual)
+                if lane == 0:  # impulses are read again only after the barrier
+                    if rescaled:
+                        impulse[env, a - 1] = update[1]
+                    impulse[env, a] = value
+                if lanes > 1:
+                    block_barrier()
+            change = wp.max(change, wp.abs(value - previous))
+            size = wp.max(size, wp.abs(value))
         if last:
             break
         # Warm-started solves mostly settle in a few sweeps: once no impulse moves by more than PGS_TOLERANCE
         # of the largest, one more sweep (the last, with its cone fix) ends the solve.
         settled = change <= PGS_TOLERANCE * size
-    for a in range(n):
+    for a in range(lane, n, lanes):
         row_impulse[env, row_index[env, a]] = impulse[env, a]
-
-
-@functools.cache
-def projected_gauss_seidel_block(capacity: int):
-    """projected_gauss_seidel with a block of threads per env, launched as wp.launch_tiled(kernel, dim=num_envs,
-    block_dim=PGS_LANES) with the same arguments: the same sweeps, projections, early stop and write-back, but
-    the residual of a row, Σ_c A_ac λ_c, is summed anew across the lanes (lane l takes c ≡ l mod lanes, wp.tile_sum
-    adds the lanes) out of a shared-memory tile of the gathered impulses. A tile's size is a compile-time
-    constant, so the kernel is built per `capacity` (row_active.shape[1], at least row_count) rounded up to
-    PGS_TILE_GRANULE, each in a module of its own so that a new size compiles only this kernel.
-
-    Writing a tile element is a block barrier (Warp syncs after it), so every lane runs the scalar update of
-    a row and writes the same values, and reads all a row needs before the barriers of the reduction. On CPU
-    the block is one lane unless wp.config.enable_cpu_blocks. A per_block stage: the fused control step with
-    lanes runs its body on the env's block."""
-    size = -(-capacity // PGS_TILE_GRANULE) * PGS_TILE_GRANULE
-
-    def projected_gauss_seidel_block(
-        env: int,
-        lane: int,
-        lanes: int,
-        row_index: wp.array2d(dtype=int),
-        row_count: wp.array(dtype=int),
-        row_bias: wp.array2d(dtype=float),
-        row_impedance: wp.array2d(dtype=float),
-        delassus: wp.array2d(dtype=float),
-        iterations: int,
-        num_dof_rows: int,
-        friction: float,
-        servo_gain: wp.array2d(dtype=float),
-        dof_torque_limit: wp.array(dtype=float),
-        h: float,
-        rows_changed: wp.array(dtype=int),
-        impulse: wp.array2d(dtype=float),  # unused (the shared tile stands in): kept so both kernels take the same arguments
-        residual: wp.array2d(dtype=float),  # unused: the lanes sum each row's residual anew
-        row_impulse: wp.array2d(dtype=float),
-    ):
-        if rows_changed[env] == 0:
-            return
-        n = row_count[env]
-        gathered = wp.tile_zeros(shape=size, dtype=float, storage="shared")
-        for a in range(n):
-            gathered[a] = row_impulse[env, row_index[env, a]]
-        settled = bool(False)
-        for iteration in range(iterations):
-            last = settled or iteration == iterations - 1
-            change = float(0.0)
-            largest = float(0.0)
-            for a in range(n):
-                r = row_index[env, a]
-                diagonal = delassus[env, a * n + a]
-                impedance = row_impedance[env, r]
-                regulariser = (1.0 - impedance) / impedance * diagonal
-                previous = gathered[a]
-                contact = wp.vec3()  # a contact's impulses, read before the barriers
-                if r >= num_dof_rows:
-                    first = a - (r - num_dof_rows) % 3
-                    contact = wp.vec3(gathered[first], gathered[first + 1], gathered[first + 2])
-                partial = wp.where(lane == 0, row_bias[env, a] + regulariser * previous, 0.0)  # the thread kernel's start
-                for c in range(lane, n, lanes):
-                    partial += delassus[env, a * n + c] * gathered[c]
-                summed = wp.tile_sum(wp.tile(partial))[0]
-                update = projected_impulse(env, r, previous, summed, diagonal, regulariser, contact, last, num_dof_rows,
-                                           friction, servo_gain, dof_torque_limit, h)
-                value = update[0]
-                if r >= num_dof_rows and (r - num_dof_rows) % 3 == 2:
-                    gathered[a - 1] = update[1]
-                gathered[a] = value
-                change = wp.max(change, wp.abs(value - previous))
-                largest = wp.max(largest, wp.abs(value))
-            if last:
-                break
-            settled = change <= PGS_TOLERANCE * largest
-        for a in range(lane, n, lanes):
-            row_impulse[env, row_index[env, a]] = gathered[a]
-
-    return per_block(projected_gauss_seidel_block)

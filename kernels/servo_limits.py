@@ -225,7 +225,7 @@ def servo_schur(
     first, s = block[0], block[1]
     for j in range(s):
         for k in range(s):
-            schur[env, j * s + k] = -delassus[env, (first + j) * n + first + k]
+            schur[env, j * s + k] = -delassus[env, (first + k) * n + first + j]
         gain = servo_gain[env, row_index[env, first + j] - dofs]
         schur[env, j * s + j] = schur[env, j * s + j] + 1.0 / (h * gain)
     for j in range(s):
@@ -236,7 +236,7 @@ def servo_schur(
                 schur[env, i * s + k] = schur[env, i * s + k] - factor * schur[env, j * s + k]
     for a in range(n):
         for j in range(s):
-            servo_columns[env, a * s + j] = delassus[env, a * n + first + j]
+            servo_columns[env, a * s + j] = delassus[env, (first + j) * n + a]
 
 
 @per_lane(ROW_LANES)
@@ -270,7 +270,7 @@ def servo_condensation(
     for c in range(lane, n + 1, used):
         for j in range(s):
             if c < n:
-                solve[env, j * used + lane] = delassus[env, (first + j) * n + c]
+                solve[env, j * used + lane] = delassus[env, c * n + first + j]
             else:
                 solve[env, j * used + lane] = row_bias[env, first + j]
         for j in range(s):
@@ -285,6 +285,6 @@ def servo_condensation(
             for j in range(s):
                 update += servo_columns[env, a * s + j] * solve[env, j * used + lane]
             if c < n:
-                delassus[env, a * n + c] = delassus[env, a * n + c] + update
+                delassus[env, c * n + a] = delassus[env, c * n + a] + update
             else:
                 row_bias[env, a] = row_bias[env, a] + update

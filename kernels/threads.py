@@ -6,9 +6,8 @@ control step (sim/fused.py), where an env's thread loops over the elements and t
 that calls it. Per element, the kernel is launched over (num_envs, count) for env-major arrays (an env's
 elements on consecutive threads) or (count, num_envs) for env-minor ones (sim/model.per_env_zeros: consecutive
 envs on consecutive threads, the element the same across a warp), so that a warp's load is one run of
-consecutive addresses in either layout; its last argument says which. `per_block` is for a stage whose lanes
-work together (tiles, barriers): a block of threads per env; `per_env_and_block` makes both kernels of one such
-function, a thread per env and a block per env."""
+consecutive addresses in either layout; its last argument says which. `per_env_and_block` is for a stage whose
+lanes work together (barriers): it makes both kernels of one such function, a thread per env and a block per env."""
 
 import inspect
 import linecache
@@ -85,8 +84,8 @@ def per_lane(lanes: int):
 
 def per_env_and_block(f):
     """f(env, lane, lanes, ...), whose lanes share an env's work and meet at block_barrier where lanes > 1: the
-    per_env kernel named as f, running it as lane 0 of 1, with `.block` the per_block kernel (f's name + "_block")
-    for a block of lanes per env; both take the same arguments."""
+    per_env kernel named as f, running it as lane 0 of 1, with `.block` the kernel of a block of lanes per env
+    (f's name + "_block", launched tiled: wp.launch_tiled, dim num_envs); both take the same arguments."""
     block = _stage(f, "block", module="unique", name=f"{f.__name__}_block")
     parameters = list(inspect.signature(f).parameters.values())[3:]
     namespace = {"wp": wp, "lanes_body": block.body, **{f"_t{i}": p.annotation for i, p in enumerate(parameters)}}
@@ -98,10 +97,3 @@ def per_env_and_block(f):
     kernel = _stage(one_lane, "env")
     kernel.block = block
     return kernel
-
-
-def per_block(f):
-    """f(env, lane, lanes, ...) for a block of threads per env, launched tiled (wp.launch_tiled, dim num_envs):
-    its lanes may share tiles and meet at barriers. In a module of its own ("unique"), for the bodies built per
-    compile-time size."""
-    return _stage(f, "block", module="unique")

@@ -135,16 +135,16 @@ def cpu_block_lanes(block_dim):
 
 def launch_pgs(pgs, inputs, outputs, device, block_dim=None):
     """One solve of projected_gauss_seidel's arguments by the thread kernel (pgs "thread") or by the block
-    kernel ("block", built for row_index's width, block_dim lanes: constraints.PGS_LANES unless given)."""
+    kernel ("block", block_dim lanes: constraints.PGS_LANES unless given)."""
     from warp_regail.kernels import constraints
 
-    envs, capacity = inputs[0].shape
+    envs = inputs[0].shape[0]
     if pgs == "thread":
         wp.launch(constraints.projected_gauss_seidel, dim=envs, inputs=inputs, outputs=outputs, device=device)
         return
     block_dim = block_dim or constraints.PGS_LANES
     with cpu_block_lanes(block_dim):
-        wp.launch_tiled(constraints.projected_gauss_seidel_block(capacity), dim=envs, inputs=inputs, outputs=outputs,
+        wp.launch_tiled(constraints.projected_gauss_seidel.block, dim=envs, inputs=inputs, outputs=outputs,
                         device=device, block_dim=block_dim)
 
 

@@ -268,7 +268,7 @@ def test_contact_levered_by_its_own_friction_ends_pressed_after_any_number_of_sw
         row_count=wp.array([3], dtype=int, device=device),
         row_bias=wp.array(free_velocity[None].astype(np.float32), dtype=float, device=device),
         row_impedance=wp.array(np.full((1, 3), impedance, np.float32), dtype=float, device=device),
-        delassus=wp.array(delassus.reshape(1, 9).astype(np.float32), dtype=float, device=device),
+        delassus=wp.array(delassus.T.reshape(1, 9).astype(np.float32), dtype=float, device=device),  # packed by columns
     )
     impulse = wp.zeros((1, 3), dtype=float, device=device)
     launch_pgs(pgs, list(arrays.values()) + [iterations, 0, friction, wp.zeros((1, 0), dtype=float, device=device),
@@ -378,7 +378,8 @@ def test_compact_solve_is_the_dense_solve_over_the_active_rows(device):
         kinds += [np.sum(rows < dofs), len(servos), np.sum(rows >= dof_rows), np.sum(np.abs(J[:, nv:]).sum(axis=1) > 0)]
         expected = J @ np.linalg.solve(unloaded, J.T)
         n = len(rows)
-        assert np.abs(delassus[env, :n * n].reshape(n, n) - expected).max() <= 1e-3 * np.abs(expected).max()
+        packed = delassus[env, :n * n].reshape(n, n).T  # packed by columns
+        assert np.abs(packed - expected).max() <= 1e-3 * np.abs(expected).max()
         start = np.concatenate([before[env], free[env, nv:]])  # the cubes' free velocity needs no servo term
         change = mass @ (free[env] - start)
         change[6 + servos] -= h * torque[env, servos]  # those servos act through their rows only

@@ -51,20 +51,19 @@ def test_fused_control_step_steps_as_the_pipeline(device, name, env_minor, lanes
     (both with the thread PGS). Every env is in contact, so the solve's every kind of row ran. With `lanes`, the
     lanes of the fused kernel run as Warp's CPU fibers (a stage that read another lane's output before the
     barrier would read stale values): 4 lanes, 8 envs to a block, of which 5 have no env (they only meet the
-    barriers); 32 lanes, a block per env, with the block PGS, whose lanes sum the residuals in another order:
-    within 1e-4 also on the CPU; 64, more lanes than the solve's stages spread over (constraints.ROW_LANES)."""
+    barriers); 32 lanes, a block per env, with the block PGS (its lanes share each row's residual updates); 64,
+    more lanes than the solve's stages spread over (constraints.ROW_LANES)."""
     character = load_character(name)
     cuda = wp.get_device(device).is_cuda
-    # Warp's CPU blocks share one arena (Simulator refuses threads with lanes); contacts amplify the block
-    # PGS's rounding within a few steps (6 steps: 1e-2 of qd), so it is compared after one.
-    steps, threads = (1, 1) if cuda or pgs == "block" else (5, 1 if lanes else 2)
+    # Warp's CPU blocks share one arena (Simulator refuses threads with lanes)
+    steps, threads = (1, 1) if cuda else (5, 1 if lanes else 2)
     reference = step_results(dropped(character, 3, device, False, env_minor), steps)
     with cpu_block_lanes(lanes or 1):
         fused = step_results(dropped(character, 3, device, True, env_minor, threads, lanes=lanes, pgs=pgs), steps)
     assert reference["contact_count"].min() > 0
     for key in reference:
         assert np.all(np.isfinite(reference[key])), key
-        if cuda or pgs == "block":
+        if cuda:
             if key in ("q", "qd"):
                 scale = np.abs(reference[key]).max()
                 assert np.abs(fused[key] - reference[key]).max() <= 1e-4 * scale, key

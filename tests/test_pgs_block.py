@@ -1,5 +1,6 @@
-"""The block PGS (a block of threads per env, the residuals summed with Warp tiles) against the thread PGS:
-the same solve up to float rounding, on random problems and in the simulator."""
+"""The block PGS (a block of threads per env sharing each row's residual updates) against the thread PGS: the same
+bits on the CPU (the lanes as fibers), on random problems and in the simulator; on CUDA within float rounding (two
+kernels, which NVRTC may contract into FMAs differently)."""
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from warp_regail.sim.simulator import Simulator
 from warp_regail.tools.stress import lift_clear_of_ground
 
 DOFS, SLOTS = 30, 60  # random problems: limit rows 0..29, servo rows 30..59, then 60 contacts of three rows
-CAPACITY = 2 * DOFS + 3 * SLOTS  # 240: not a multiple of the tile granule
+CAPACITY = 2 * DOFS + 3 * SLOTS  # 240 rows, more than the lanes
 MIXES = [(0, 0, 1), (4, 4, 4), (10, 11, 13), (20, 30, 50), (3, 0, 0), (0, 20, 0), (2, 2, 3)]  # limit, servo, contact per env
 H, FRICTION = 1.0 / 240.0, 0.8
 
@@ -61,9 +62,8 @@ def solve(pgs, problem, iterations, device, block_dim=None):
 @pytest.mark.parametrize("iterations", [20, 200])
 def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, iterations):
     """Limit, servo and contact rows in blocks of 3 to 200 rows, warm-started, at the default sweep count and at
-    one where every env stops early: impulses within 1e-5 of each env's largest (the thread kernel keeps the
-    residuals up to date column by column, the block sums them anew: the same sweeps in another rounding),
-    the env without a solve left at its warm start."""
+    one where every env stops early: the same impulses (on CUDA within 1e-5 of each env's largest), the env
+    without a solve left at its warm start."""
     for seed in range(3):
         problem = random_problem(np.random.default_rng(seed))
         thread = solve("thread", problem, iterations, device)
@@ -71,17 +71,19 @@ def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, i
         warm = problem[2]
         for env in range(len(MIXES) - 1):
             assert np.abs(thread[env] - warm[env]).max() > 1e-2  # the solve moved the impulses
-            assert np.abs(block[env] - thread[env]).max() <= 1e-5 * np.abs(thread[env]).max()
+            if device == "cpu":
+                assert np.array_equal(block[env], thread[env])
+            else:
+                assert np.abs(block[env] - thread[env]).max() <= 1e-5 * np.abs(thread[env]).max()
         assert np.array_equal(block[-1], warm[-1]) and np.array_equal(thread[-1], warm[-1])
 
 
 @pytest.mark.parametrize("cubes", [0, 1])
 def test_block_pgs_steps_the_simulator_as_the_thread_pgs(device, cubes):
     """Humanoids standing on the ground at half gains (and with a cube thrown at the torso, which reaches it
-    within them): three control steps with pgs "block" (its lanes run on CPU as fibers) give q within 1e-4
-    and qd within 1e-3 of their largest of those of "thread". Not more steps, nor tighter: the cube's impact
-    amplifies the rounding of the lanes' sums to 2e-4 of qd (measured), and a 1e-6 rad/s change of the start
-    moves qd by as much within five (contacts and the solve's early stop amplify float rounding)."""
+    within them): three control steps with pgs "block" (its lanes run on CPU as fibers) give the q and qd of
+    "thread", bit for bit; on CUDA q within 1e-4 and qd within 1e-3 of their largest (a 1e-6 rad/s change of the
+    start moves qd by 2e-4 within five steps: contacts and the solve's early stop amplify float rounding)."""
     character = load_character("humanoid")
     envs, rng = 4, np.random.default_rng(0)
     q = np.tile(character.rest_q(), (envs, 1))
@@ -105,7 +107,10 @@ def test_block_pgs_steps_the_simulator_as_the_thread_pgs(device, cubes):
         states.append([sim.q.cpu().numpy(), sim.qd.cpu().numpy()])
     for (thread, block), tolerance in zip(zip(*states), (1e-4, 1e-3)):
         assert np.all(np.isfinite(block))
-        assert np.abs(block - thread).max() <= tolerance * np.abs(thread).max()
+        if device == "cpu":
+            assert np.array_equal(block, thread)
+        else:
+            assert np.abs(block - thread).max() <= tolerance * np.abs(thread).max()
 
 
 def test_pgs_variant_is_checked(device):

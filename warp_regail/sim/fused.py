@@ -11,10 +11,9 @@ this is what small env counts wait on.
 
 With `lanes`, that many threads per env instead, in blocks of one or more envs (a tiled launch): an element
 stage's elements and a lane stage's items are spread over the env's lanes, a per-env stage runs on its lane 0,
-a block stage (the block PGS) on all of them together where a block is one env's, and a block barrier follows
-every stage, since the next one reads what other lanes wrote. Each element and item is
-computed as by one thread, so the lanes change where the work runs, not its bits; only the block PGS sums
-a row's residual across the lanes, in another order than the thread PGS. On the CPU a block is one
+a block stage (the block PGS, the tree eliminations) on all of them together where a block is one env's, and a
+block barrier follows every stage, since the next one reads what other lanes wrote. Each element and item is
+computed as by one thread, so the lanes change where the work runs, not its bits. On the CPU a block is one
 lane unless wp.config.enable_cpu_blocks (Warp then runs the lanes as fibers, switching at the barriers)."""
 
 from __future__ import annotations
@@ -36,7 +35,7 @@ def opaque_env(env: int) -> int:
 
 def _kernel(stage, whole_block: bool):
     """The kernel whose body runs a stage in the fused step: where a block is one env's, a block stage's own
-    (the block PGS), else the stage's `fused` one (the thread PGS)."""
+    (the block PGS, the tree eliminations), else the stage's `fused` one (their one-thread kernels)."""
     return stage.kernel if whole_block and stage.kernel.threads == "block" else stage.fused
 
 
@@ -63,8 +62,8 @@ def control_step_kernel(substep: list, after: list, substeps: int, lanes: int | 
                         max_registers: int | None = None):
     """The fused kernel of `substeps` × the stages `substep`, then `after`, and the arguments to launch it with
     after (first_env, end_env); `lanes`: that many threads per env, `envs_per_block` envs to a block (launched
-    tiled, wp.launch_tiled with block_dim lanes × envs_per_block, dim the blocks; the block PGS where a block is
-    one env's, else the thread PGS on lane 0). The kernel's source depends on `lanes` only through whether it
+    tiled, wp.launch_tiled with block_dim lanes × envs_per_block, dim the blocks; block stages where a block is
+    one env's, else their one-thread kernels on lane 0). The kernel's source depends on `lanes` only through whether it
     is None and on `envs_per_block` only through whether it is 1: the lane count is a parameter too.
     `max_registers` caps a CUDA thread's registers (the whole step in one kernel takes all 255 it may: fewer,
     with spills, let an SM hold more warps)."""

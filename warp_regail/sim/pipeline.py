@@ -65,18 +65,9 @@ def launch_blocks(sim, kernel, num_envs: int, lanes: int, inputs, outputs=(), fu
     return Stage(command, kernel, args, fused=fused)
 
 
-def launch_pgs(sim, inputs, outputs) -> Stage:
-    """The solve's PGS: one thread per env (sim.pgs "thread"), or one block of constraints.PGS_LANES threads per
-    env ("block"), whose kernel is built for the row capacity."""
-    if sim.pgs == "thread":
-        return launch(sim, constraints.projected_gauss_seidel, sim.num_envs, inputs, outputs)
-    return launch_blocks(sim, constraints.projected_gauss_seidel_block(sim.row_active.shape[1]), sim.num_envs,
-                         constraints.PGS_LANES, inputs, outputs, fused=constraints.projected_gauss_seidel)
-
-
 def launch_eliminating(sim, kernel, inputs, outputs) -> Stage:
-    """A stage that eliminates a tree factor (threads.per_env_and_block): one thread per env, or with the block PGS
-    ("block", CUDA's default) a block of constraints.PGS_LANES threads per env sharing each DOF's elimination (the
+    """A stage whose lanes share an env's work (threads.per_env_and_block: the tree eliminations, the PGS): one thread
+    per env, or with the block PGS ("block", CUDA's default) a block of constraints.PGS_LANES threads per env (the
     same bits)."""
     if sim.pgs == "thread":
         return launch(sim, kernel, sim.num_envs, inputs, outputs)
@@ -225,10 +216,10 @@ def record_solve(sim) -> list:
                        [sim.row_bias, sim.delassus]),
             ]
         launches += [
-            launch_pgs(sim, [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus,
-                             sim.pgs_iterations, sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h,
-                             sim.rows_changed, sim.gathered_impulse, sim.gathered_residual],
-                       [sim.row_impulse]),
+            launch_eliminating(sim, constraints.projected_gauss_seidel,
+                   [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
+                   sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed,
+                   sim.gathered_impulse, sim.gathered_residual], [sim.row_impulse]),
             launch(sim, constraints.applied_impulses, (n, constraints.ROW_LANES),
                    [sim.row_index, sim.row_count, sim.row_impulse, sim.row_bias, sim.delassus, sim.servo_gain, h,
                    sim.num_dof_rows, sim.rows_changed], [sim.applied_impulse]),
