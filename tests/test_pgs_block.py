@@ -21,8 +21,9 @@ H, FRICTION = 1.0 / 240.0, 0.8
 
 def random_problem(rng):
     """One env per mix, of 3, 24, 60, 200, 3, 20 and 13 rows: the gathered rows in the order gather_rows leaves
-    them, a random SPD Delassus matrix, penetrating normals, warm starts in their bounds; the last env's rows
-    did not change (its solve must not run)."""
+    them, a random Delassus matrix, positive definite but not symmetric (as G's is: a skew part, so that a
+    transposed index would show), penetrating normals, warm starts in their bounds; the last env's rows did not
+    change (its solve must not run)."""
     envs = len(MIXES)
     index, count = np.zeros((envs, CAPACITY), np.int32), np.zeros(envs, np.int32)
     bias, delassus = np.zeros((envs, CAPACITY), np.float32), np.zeros((envs, CAPACITY * CAPACITY), np.float32)
@@ -32,7 +33,9 @@ def random_problem(rng):
         rows += [2 * DOFS + 3 * slot + k for slot in sorted(rng.choice(SLOTS, contacts, replace=False)) for k in range(3)]
         n = len(rows)
         jacobian = rng.normal(size=(n, n + 8))
-        delassus[env, :n * n] = (jacobian @ jacobian.T / (n + 8) + 0.05 * np.eye(n)).ravel()
+        skew = rng.normal(scale=0.05, size=(n, n))
+        matrix = jacobian @ jacobian.T / (n + 8) + 0.05 * np.eye(n) + skew - skew.T
+        delassus[env, :n * n] = matrix.T.ravel()  # packed by columns
         index[env, :n], count[env] = rows, n
         for a, r in enumerate(rows):
             normal = r >= 2 * DOFS and (r - 2 * DOFS) % 3 == 0
@@ -76,6 +79,27 @@ def test_block_pgs_solves_random_problems_as_the_thread_pgs(device, block_dim, i
             else:
                 assert np.abs(block[env] - thread[env]).max() <= 1e-5 * np.abs(thread[env]).max()
         assert np.array_equal(block[-1], warm[-1]) and np.array_equal(thread[-1], warm[-1])
+
+
+@pytest.mark.parametrize("pgs", ["thread", "block"])
+def test_pgs_meets_the_limit_rows_complementarity(device, pgs):
+    """Either PGS's impulses after 200 sweeps, against A as numpy has it (not symmetric, so a transposed read
+    would miss): on every limit row of the envs of up to 60 rows, λ ≥ 0, u = b + A λ + R λ ≥ 0 and λ u = 0 within
+    1e-4 of the largest |u| (× the largest |λ|)."""
+    for seed in range(3):
+        problem = random_problem(np.random.default_rng(seed))
+        impulse = solve(pgs, problem, 200, device)
+        index, count, bias, impedance, delassus = (array.numpy() for array in problem[0])
+        for env in range(len(MIXES) - 1):
+            n, rows = count[env], index[env, :count[env]]
+            if n > 60 or not np.any(rows < DOFS):
+                continue
+            A = delassus[env, :n * n].reshape(n, n).T.astype(np.float64)  # packed by columns
+            lam = impulse[env, rows].astype(np.float64)
+            u = bias[env, :n] + A @ lam + (1.0 - impedance[env, rows]) / impedance[env, rows] * np.diag(A) * lam
+            limit, scale = rows < DOFS, np.abs(u).max()
+            assert lam[limit].min() >= 0.0 and u[limit].min() >= -1e-4 * scale
+            assert np.abs(lam[limit] * u[limit]).max() <= 1e-4 * scale * np.abs(lam).max()
 
 
 @pytest.mark.parametrize("cubes", [0, 1])

@@ -68,7 +68,7 @@ def launch_blocks(sim, kernel, num_envs: int, lanes: int, inputs, outputs=(), fu
 def launch_eliminating(sim, kernel, inputs, outputs) -> Stage:
     """A stage whose lanes share an env's work (threads.per_env_and_block: the tree eliminations, the PGS): one thread
     per env, or with the block PGS ("block", CUDA's default) a block of constraints.PGS_LANES threads per env (the
-    same bits)."""
+    same bits on the CPU; on CUDA two kernels, which NVRTC may contract differently)."""
     if sim.pgs == "thread":
         return launch(sim, kernel, sim.num_envs, inputs, outputs)
     return launch_blocks(sim, kernel.block, sim.num_envs, constraints.PGS_LANES, inputs, outputs, fused=kernel)
@@ -217,9 +217,9 @@ def record_solve(sim) -> list:
             ]
         launches += [
             launch_eliminating(sim, constraints.projected_gauss_seidel,
-                   [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus, sim.pgs_iterations,
-                   sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit, h, sim.rows_changed,
-                   sim.gathered_impulse, sim.gathered_residual], [sim.row_impulse]),
+                               [sim.row_index, sim.row_count, sim.row_bias, sim.row_impedance, sim.delassus,
+                               sim.pgs_iterations, sim.num_dof_rows, sim.friction, sim.servo_gain, m.dof_torque_limit,
+                               h, sim.rows_changed, sim.gathered_impulse, sim.gathered_residual], [sim.row_impulse]),
             launch(sim, constraints.applied_impulses, (n, constraints.ROW_LANES),
                    [sim.row_index, sim.row_count, sim.row_impulse, sim.row_bias, sim.delassus, sim.servo_gain, h,
                    sim.num_dof_rows, sim.rows_changed], [sim.applied_impulse]),

@@ -75,8 +75,8 @@ class Simulator(Oracle):
     `pgs` picks the PGS kernel (None: "block" on CUDA, where one thread's dependent loads of n² Delassus
     entries per sweep are what a solve waits on, "thread" on CPU, where a block is one lane anyway):
     "thread" (one thread per env) or "block" (constraints.PGS_LANES threads per env
-    share each row's residual; the same solve up to float rounding; one lane on CPU unless
-    wp.config.enable_cpu_blocks was set when the simulator was built).
+    share each changed row's residual updates and the tree eliminations; the same bits on the CPU, within float
+    rounding on CUDA; one lane on CPU unless wp.config.enable_cpu_blocks was set when the simulator was built).
     `env_minor` stores the per-env arrays with the env index fastest (model.per_env_zeros) and runs the kernels
     of a thread per (env, element) env-fastest (kernels/threads.py); the arrays the solve's lanes of one env
     index by row stay env-major. The same step, bitwise, in another memory order (issue 13: a warp of one
@@ -176,7 +176,7 @@ class Simulator(Oracle):
             raise ValueError(f"max_registers={max_registers} needs fused=True and 16 <= max_registers <= 255")
         if lanes is not None and not (self.fused and 1 <= lanes <= MAX_LANES):
             raise ValueError(f"lanes={lanes} needs fused=True and 1 <= lanes <= {MAX_LANES}")
-        if lanes is not None and self.threads > 1:  # the block PGS's tiles would overflow it (measured: an abort)
+        if lanes is not None and self.threads > 1:  # measured with the first block PGS's tiles: an abort
             raise ValueError(f"threads={threads} with lanes={lanes}: Warp's CPU blocks share one shared-memory arena, "
                              "so their launches cannot run side by side")
         if self.fused:
