@@ -1,6 +1,7 @@
 """Where a training env step's time goes, on the training env of a config: wall time per control step
-of the whole `Env.step`, of its physics alone (`Simulator.step`, one graph on CUDA) and of the policy's
-forward pass, then every GPU kernel (ours and torch's) over the profiled steps by total time
+of the whole `Env.step` and of the physics inside it (`Simulator.step`, one graph on CUDA, timed within the
+same steps, so in the same states), and of the policy's forward pass, then every GPU kernel (ours and torch's)
+over the profiled steps by total time
 (torch.profiler). Actions are the rest pose at half gains plus noise of the config's action_std, so the
 states are those of early training (standing up, falling, reset).
 
@@ -56,8 +57,15 @@ def main(argv=None):
 
     for _ in range(8):  # loads modules, captures the physics graph, leaves the start poses
         step()
-    rows = {"env.step": timed(step, args.steps, device), "Simulator.step (physics)": timed(env.sim.step, args.steps, device),
-            "policy forward": timed(policy, args.steps, device)}
+    physics, simulator_step = [], env.sim.step
+
+    def timed_physics():  # the env's own calls, drained before and after: the same states as env.step's
+        physics.append(timed(simulator_step, 1, device))
+
+    env.sim.step = timed_physics
+    rows = {"env.step": timed(step, args.steps, device)}
+    env.sim.step = simulator_step
+    rows |= {"Simulator.step (physics)": sum(physics) / len(physics), "policy forward": timed(policy, args.steps, device)}
     print(f"{args.envs} envs on {device}: ms per control step")
     for name, seconds in rows.items():
         print(f"  {name:<28}{1e3 * seconds:>9.2f}")
