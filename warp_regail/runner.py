@@ -248,6 +248,11 @@ class Runner:
         """One rollout and one update; returns scalars for logging (one host synchronisation for all)."""
         c, env, storage = self.config, self.env, self.storage
         start = time.perf_counter()
+        # on CUDA the rollout runs ahead of the GPU (no host sync in it): its GPU time comes from events, read after
+        # the iteration's one synchronisation, so the learner's share does not take the rollout's tail
+        events = [torch.cuda.Event(enable_timing=True) for _ in range(2)] if torch.device(self.device).type == "cuda" else []
+        for event in events[:1]:
+            event.record()
         env.schedule.samples = self.samples  # where the goal curriculum stands
         control, legs = env.sim.control, self._leg_dofs
         gain_max = [wp.to_torch(a)[legs] for a in (env._stiffness_max, env._damping_max)]
@@ -265,6 +270,8 @@ class Runner:
             gains.append(torch.stack([(wp.to_torch(control.stiffness)[:, legs] / gain_max[0]).mean(),
                                       (wp.to_torch(control.damping)[:, legs] / gain_max[1]).mean()]))
         simulation = time.perf_counter() - start
+        for event in events[1:]:
+            event.record()
         disc_reward = self.gail.reward(storage.discriminator)
         storage.rewards.copy_(total_reward(disc_reward, storage.task_rewards, c.task.w_gail, c.task.w_task))
         ppo_statistics = self.ppo.update(storage)
@@ -281,6 +288,8 @@ class Runner:
         count, length, falls = episodes.tolist()
         values = values.tolist()
         total = time.perf_counter() - start
+        if events:
+            simulation = events[0].elapsed_time(events[1]) / 1e3
         names = ("disc_reward", "task_reward", "reward_per_step", "r_v", "r_v_p5", "goal_deviation_m_s", "leg_kp_fraction",
                  "leg_kd_fraction")
         statistics = dict(zip(names, values))
