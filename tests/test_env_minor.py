@@ -49,20 +49,22 @@ def test_env_minor_steps_bitwise_as_env_major(device, name, pgs):
         assert sim.contact_count.numpy().min() > 0
         results.append((first, snapshot(sim)))
     (first_major, last_major), (first_minor, last_minor) = results
-    for index, (major, minor) in enumerate(zip(first_major, first_minor)):
+    for key, major in first_major.items():
+        minor = first_minor[key]
         assert np.all(np.isfinite(major))
         if device == "cpu":
             assert np.array_equal(major, minor)
-        elif index == 3:  # row impulses: PGS splits a contact's impulse over its rows as rounding leads it (measured 6e-4)
+        elif key == "row_impulse":  # row impulses: PGS splits a contact's impulse over its rows as rounding leads it (measured 6e-4)
             np.testing.assert_allclose(minor, major, atol=1e-2 * np.abs(major).max())
         else:  # each thread order inlines its own copy of a stage, which NVRTC may contract into FMAs differently
             np.testing.assert_allclose(minor, major, rtol=1e-3, atol=1e-4)
-    for major, minor in zip(last_major, last_minor):  # on CUDA five contact-rich steps grow those roundings
-        assert np.all(np.isfinite(minor))  # (measured after five: 2.5e-2 rad/s in one quadruped's qd)
-        assert device != "cpu" or np.array_equal(major, minor)
+    for key, major in last_major.items():  # on CUDA five contact-rich steps grow those roundings
+        assert np.all(np.isfinite(last_minor[key]))  # (measured after five: 2.5e-2 rad/s in one quadruped's qd)
+        assert device != "cpu" or np.array_equal(major, last_minor[key])
 
 
-def snapshot(sim) -> list:
+def snapshot(sim) -> dict:
     """What the two layouts must agree on: q, qd, the applied torques, the constraint impulses and the contacts."""
-    return [sim.q.cpu().numpy(), sim.qd.cpu().numpy(), sim.applied_torque.cpu().numpy(), sim.row_impulse.numpy(),
-            sim.contact_slot.numpy(), sim.projectile_transform.cpu().numpy()]
+    return {"q": sim.q.cpu().numpy(), "qd": sim.qd.cpu().numpy(), "applied_torque": sim.applied_torque.cpu().numpy(),
+            "row_impulse": sim.row_impulse.numpy(), "contact_slot": sim.contact_slot.numpy(),
+            "cube": sim.projectile_transform.cpu().numpy()}

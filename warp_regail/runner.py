@@ -251,8 +251,8 @@ class Runner:
         # on CUDA the rollout runs ahead of the GPU (no host sync in it): its GPU time comes from events, read after
         # the iteration's one synchronisation, so the learner's share does not take the rollout's tail
         events = [torch.cuda.Event(enable_timing=True) for _ in range(2)] if torch.device(self.device).type == "cuda" else []
-        for event in events[:1]:
-            event.record()
+        if events:
+            events[0].record()
         env.schedule.samples = self.samples  # where the goal curriculum stands
         control, legs = env.sim.control, self._leg_dofs
         gain_max = [wp.to_torch(a)[legs] for a in (env._stiffness_max, env._damping_max)]
@@ -270,8 +270,8 @@ class Runner:
             gains.append(torch.stack([(wp.to_torch(control.stiffness)[:, legs] / gain_max[0]).mean(),
                                       (wp.to_torch(control.damping)[:, legs] / gain_max[1]).mean()]))
         simulation = time.perf_counter() - start
-        for event in events[1:]:
-            event.record()
+        if events:
+            events[1].record()
         disc_reward = self.gail.reward(storage.discriminator)
         storage.rewards.copy_(total_reward(disc_reward, storage.task_rewards, c.task.w_gail, c.task.w_task))
         ppo_statistics = self.ppo.update(storage)
