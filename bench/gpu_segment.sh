@@ -82,7 +82,7 @@ ls -la "$out/walk"
 tail -n 3 /tmp/train.log
 python3 - "$run/metrics.jsonl" <<'PY'
 import json, sys
-keys = ("iteration", "samples", "samples_per_s", "simulation_s", "learner_s", "episode_seconds", "fall_rate", "disc_reward",
+keys = ("iteration", "samples", "samples_per_s", "simulation_s", "learner_s", "ppo_s", "gail_s", "episode_seconds", "fall_rate", "disc_reward",
         "r_v", "ppo/approx_kl", "ppo/learning_rate", "ppo/explained_variance", "gail/expert_accuracy", "gail/agent_accuracy")
 for row in list(map(json.loads, open(sys.argv[1])))[-8:]:  # the rest is in logs.tar.gz
     print({k: float(f"{row[k]:.4g}") for k in keys if k in row})  # 4 significant digits: the rate is ~1e-5

@@ -250,7 +250,7 @@ class Runner:
         start = time.perf_counter()
         # on CUDA the rollout runs ahead of the GPU (no host sync in it): its GPU time comes from events, read after
         # the iteration's one synchronisation, so the learner's share does not take the rollout's tail
-        events = [torch.cuda.Event(enable_timing=True) for _ in range(2)] if torch.device(self.device).type == "cuda" else []
+        events = [torch.cuda.Event(enable_timing=True) for _ in range(4)] if torch.device(self.device).type == "cuda" else []
         if events:
             events[0].record()
         env.schedule.samples = self.samples  # where the goal curriculum stands
@@ -275,8 +275,12 @@ class Runner:
         disc_reward = self.gail.reward(storage.discriminator)
         storage.rewards.copy_(total_reward(disc_reward, storage.task_rewards, c.task.w_gail, c.task.w_task))
         ppo_statistics = self.ppo.update(storage)
+        if events:
+            events[2].record()
         experts = env.expert_observations(storage.discriminator.shape[0] * storage.discriminator.shape[1])
         gail_statistics = self.gail.update(storage.discriminator, experts)
+        if events:
+            events[3].record()
         storage.clear()
         self.iteration += 1
         self.samples += c.train.rollout_steps * c.env.num_envs  # every rank's
@@ -288,8 +292,10 @@ class Runner:
         count, length, falls = episodes.tolist()
         values = values.tolist()
         total = time.perf_counter() - start
-        if events:
-            simulation = events[0].elapsed_time(events[1]) / 1e3
+        # on CUDA the GPU seconds of the rollout, of r_D and PPO's update, and of the discriminator's
+        spans = [events[k].elapsed_time(events[k + 1]) / 1e3 for k in range(3)] if events else []
+        if spans:
+            simulation = spans[0]
         names = ("disc_reward", "task_reward", "reward_per_step", "r_v", "r_v_p5", "goal_deviation_m_s", "leg_kp_fraction",
                  "leg_kd_fraction")
         statistics = dict(zip(names, values))
@@ -297,6 +303,8 @@ class Runner:
                            "fall_rate": falls / count if count else float("nan"), "episodes_completed": count,
                            "samples_per_s": c.train.rollout_steps * c.env.num_envs / total,
                            "simulation_s": simulation, "learner_s": total - simulation})
+        if spans:
+            statistics.update({"ppo_s": spans[1], "gail_s": spans[2]})
         statistics.update({f"ppo/{k}": v for k, v in ppo_statistics.items()})
         statistics.update({f"gail/{k}": v for k, v in gail_statistics.items()})
         return statistics
