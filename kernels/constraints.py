@@ -263,13 +263,29 @@ def constraint_response(
         right_extent[env, c] = extent
 
 
+@wp.func
+def first_contact_row(env: int, row_index: wp.array2d(dtype=int), n: int, num_dof_rows: int):
+    """The first gathered row of a contact (n if none): DOF rows are gathered first, as rows are in index order."""
+    low = int(0)
+    high = n
+    while low < high:
+        middle = (low + high) // 2
+        if row_index[env, middle] < num_dof_rows:
+            low = middle + 1
+        else:
+            high = middle
+    return low
+
+
 @per_lane(ROW_LANES)
 def delassus_matrix(
     env: int,
     lane: int,
     lanes: int,
     rows_added: wp.array(dtype=int),
+    row_index: wp.array2d(dtype=int),
     row_count: wp.array(dtype=int),
+    num_dof_rows: int,
     right_response: wp.array3d(dtype=float),
     left_response: wp.array3d(dtype=float),
     left_support: wp.array3d(dtype=int),
@@ -282,20 +298,34 @@ def delassus_matrix(
     PGS's residual updates read it): A[a, c] = (L⁻ᵀ J_aᵀ) · (U⁻¹ J_cᵀ)
     over the nonzeros of the former up to the last of the latter (constraint_response; the support is in
     column order, and past U⁻¹ J_cᵀ's extent every term is zero: for rows on two limbs, the later limb's
-    DOFs); lanes over the columns c as there."""
+    DOFs). Lanes over the columns, a contact's three together: each of its row's loads then serves three sums
+    (past a column's own extent its terms add exact zeros, so every entry is the one-column sum, bit for bit)."""
     if rows_added[env] == 0:
         return
     n = row_count[env]
-    for c in range(lane, n, lanes):
+    dof_rows = first_contact_row(env, row_index, n, num_dof_rows)
+    for group in range(lane, dof_rows + (n - dof_rows) // 3, lanes):
+        c = group
+        width = 1
+        if group >= dof_rows:
+            c = dof_rows + 3 * (group - dof_rows)
+            width = 3
         extent = right_extent[env, c]
+        if width == 3:
+            extent = wp.max(extent, wp.max(right_extent[env, c + 1], right_extent[env, c + 2]))
         for a in range(n):
-            value = float(0.0)
+            value = wp.vec3()
             for k in range(left_count[env, a]):
                 i = left_support[env, k, a]
                 if i >= extent:
                     break
-                value += left_response[env, k, a] * right_response[env, i, c]
-            delassus[env, c * n + a] = value
+                left = left_response[env, k, a]
+                value[0] += left * right_response[env, i, c]
+                if width == 3:
+                    value[1] += left * right_response[env, i, c + 1]
+                    value[2] += left * right_response[env, i, c + 2]
+            for j in range(width):
+                delassus[env, (c + j) * n + a] = value[j]
 
 
 @per_lane(ROW_LANES)

@@ -202,7 +202,7 @@ def record_solve(sim) -> list:
                    sim._free_velocity_column, sim.row_reference_velocity],
                    [sim.row_bias, sim.right_response, sim.left_response, sim.left_support, sim.left_count, sim.right_extent]),
             launch(sim, constraints.delassus_matrix, (n, constraints.ROW_LANES),
-                   [sim.rows_added, sim.row_count, sim.right_response, sim.left_response, sim.left_support,
+                   [sim.rows_added, sim.row_index, sim.row_count, sim.num_dof_rows, sim.right_response, sim.left_response, sim.left_support,
                    sim.left_count, sim.right_extent], [sim.delassus]),
         ]
         if servos:
