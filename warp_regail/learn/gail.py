@@ -116,9 +116,10 @@ class GAIL:
         self.config = config
         self.discriminator = Discriminator(obs_size, networks).to(device)
         self.normalizer = Normalizer(obs_size, normalizer).to(device)
-        # a tensor rate that a winning discriminator sets to 0 on the device (no host branch)
+        # a tensor rate that a winning discriminator sets to 0 on the device (no host branch); fused on CUDA as PPO's
+        cuda = torch.device(device).type == "cuda"
         self.optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=torch.tensor(config.learning_rate, device=device),
-                                          capturable=torch.device(device).type == "cuda")
+                                          capturable=cuda, fused=cuda)
         self.replay = ReplayBuffer(config.replay_capacity, obs_size, device)
 
     def stateful(self) -> dict:

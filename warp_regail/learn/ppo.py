@@ -52,11 +52,13 @@ class PPO:
         self.actor_critic, self.config = actor_critic, config
         device = next(actor_critic.parameters()).device
         rate = lambda value: torch.tensor(float(value), device=device)  # tensors: the rate changes on the device
-        # "adaptive" is the KL-controlled rate; "lr" what a step uses: the adaptive rate, or 0 once the KL stop hit
+        # "adaptive" is the KL-controlled rate; "lr" what a step uses: the adaptive rate, or 0 once the KL stop hit;
+        # on CUDA tensor rates need the capturable Adam, and the fused one updates every parameter in one kernel
+        cuda = device.type == "cuda"
         self.optimizer = torch.optim.Adam([
             {"params": actor_critic.policy.parameters(), "lr": rate(config.learning_rate), "adaptive": rate(config.learning_rate)},
             {"params": actor_critic.critic.parameters(), "lr": rate(config.critic_learning_rate)},
-        ], capturable=device.type == "cuda")  # tensor rates on CUDA need the capturable Adam
+        ], capturable=cuda, fused=cuda)
 
     def stateful(self) -> dict:
         """What a checkpoint holds for PPO (the networks carry their normalisers; the rates are in the optimiser)."""
