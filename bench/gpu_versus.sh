@@ -17,7 +17,7 @@ export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
 source bench/gpu_cache.sh  # with carry .cache-cuda / .cache-mjw: kernels compiled ahead (bench/cuda_cache.py)
 nvidia-smi --query-gpu=name,memory.total,clocks.sm --format=csv | tee "$out/gpu.txt"
 read -ra contacts <<< "${CONTACTS:-on}"
-engines=(warp-regail mujoco_warp ${BEFORE:+warp-regail-before})
+engines=(warp-regail ${BEFORE:+warp-regail-before} mujoco_warp)  # ours first: a call cut short keeps the before/after
 timeout "$seconds" python3 -m bench.compare --engines "${engines[@]}" --flags="$flags" --commit "$commit" \
   ${BEFORE:+--before .before --before-commit "$BEFORE"} --envs 1 64 1024 4096 16384 --contacts "${contacts[@]}" \
   --seconds 1 --timeout $((seconds / ${#engines[@]} - 5)) --budget $((seconds - 10))
