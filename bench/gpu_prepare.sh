@@ -12,6 +12,14 @@ tool=${1:?usage: bash bench/gpu_prepare.sh DEVICE_WARP [WARP_VERSION]}
 version=${2:-1.19.0}
 if [ ! -d .git ]; then echo "gpu_prepare: run me in the project root" >&2; exit 2; fi
 "$tool" "$version"
+# A staging call carries the tree and one part, at most 64 MiB: parts smaller than the stager's where the tree has grown
+tree=$(git ls-files -z | xargs -0 du -cb | tail -n 1 | cut -f1)
+part=$(( (64 << 20) - tree - (1 << 20) ))
+if [ "$part" -lt $((50 << 20)) ] && ls .device/wheels/warp_lang-*.whl >/dev/null 2>&1; then
+  rm -f .device/warp-part-*
+  (cd .device && split -b "$part" -d wheels/warp_lang-*.whl warp-part-)
+  echo "gpu_prepare: Warp staged in $(ls .device/warp-part-* | wc -l) parts of at most $((part >> 20)) MiB (the tree is $((tree >> 20)) MiB)"
+fi
 for ignored in /.whl/ /.whl-suite/ /.cache-cuda/ /.cache-mjw/ /.before/ /gpu_runs/; do
   grep -qx "$ignored" .git/info/exclude || echo "$ignored" >> .git/info/exclude
 done
