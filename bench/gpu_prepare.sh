@@ -27,7 +27,9 @@ done
 download=(python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp
           --platform manylinux_2_28_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 --platform any)
 mujoco=(mujoco==4.1.0 mujoco-core==4.1.0)
-"${download[@]}" -d .whl "${mujoco[@]}" mujoco-studio==4.1.0 mujoco-studio-wasm==4.1.0 mujoco-warp==4.1.0 glfw pyopengl websockets
+# .whl also holds pytest's, so that one call can run gpu_versus.sh and then the suite's tests that need no usd-core
+"${download[@]}" -d .whl "${mujoco[@]}" mujoco-studio==4.1.0 mujoco-studio-wasm==4.1.0 mujoco-warp==4.1.0 glfw pyopengl websockets \
+  pytest pluggy iniconfig packaging
 "${download[@]}" -d .whl-suite "${mujoco[@]}" pytest pluggy iniconfig packaging usd-core
 # the GPU machine's Warp and MuJoCo Warp for this machine's Python: module names hash their sources per Warp version
 warp=/tmp/gpu-prepare-warp-$version mjw=/tmp/gpu-prepare-mujoco-warp
